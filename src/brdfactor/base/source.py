@@ -136,12 +136,20 @@ class BRDFSource(abc.ABC):
         True if :math:`f(\\omega_i, \\omega_o) = f(\\omega_o, \\omega_i)`.
     measured : bool
         True for sources backed by measurements (then :meth:`samples` returns them).
+    sample_fit : bool
+        For measured sources: True (default) when the native measurements are the
+        data to fit (MERL's full grid, CURET's scattered points); False when
+        :meth:`eval` is a faithful interpolant of a denser measurement than
+        :meth:`samples` lists (RGL: 8192 sensor positions crowded at the specular
+        peak, while the VNDF-warped tables define the BRDF everywhere). Fits then
+        sample ``eval`` at random pairs and evaluations validate on fresh pairs.
     """
 
     name: str = "brdf"
     isotropic: bool = True
     reciprocal: bool = True
     measured: bool = False
+    sample_fit: bool = True
 
     def eval(self, wi, wo, *, check: bool = True) -> np.ndarray:
         """Evaluate the BRDF.

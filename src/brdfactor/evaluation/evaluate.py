@@ -63,10 +63,11 @@ _VAL_STREAM = 0xE7A1
 
 
 def is_scattered(source) -> bool:
-    """True for measured sources with few, scattered measurements (validated on them)."""
+    """True for measured sources with few, scattered measurements (validated on them);
+    False for sources whose ``eval`` stands for a dense measurement (``sample_fit`` False, RGL)."""
     from ..factor.fit import SCATTERED_MAX
 
-    if not getattr(source, "measured", False):
+    if not getattr(source, "measured", False) or not getattr(source, "sample_fit", True):
         return False
     ss = source.samples()
     return ss is not None and len(ss) < SCATTERED_MAX

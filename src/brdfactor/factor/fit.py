@@ -18,7 +18,8 @@ Samples
   independent rotations (up to 64 copies, weights divided by the copy count) so
   the maps see the rotational symmetry — a MERL grid (φh = 0 only) would otherwise
   leave q known on one line. ``rotate=False`` turns this off.
-* analytic sources, or ``samples=N``: N pairs of directions, each uniform in solid
+* analytic sources, measured sources whose ``eval`` stands for a denser measurement
+  than their listed points (``source.sample_fit`` False: RGL), or ``samples=N``: N pairs of directions, each uniform in solid
   angle on the hemisphere (``directions.sample_pairs(N, "uniform", seed)``),
   evaluated from the source; default :data:`DEFAULT_SAMPLES`. A
   :class:`~brdfactor.base.source.SampleSet` may also be passed as ``samples`` (it is
@@ -112,7 +113,7 @@ def _gather(src, samples, seed, progress):
     """-> SampleSet, origin ("measurements" | "random pairs" | "given")"""
     if isinstance(samples, SampleSet):
         return samples, "given"
-    if samples is None and getattr(src, "measured", False):
+    if samples is None and getattr(src, "measured", False) and getattr(src, "sample_fit", True):
         s = src.samples()
         if s is not None:
             return s, "measurements"

@@ -162,6 +162,10 @@ class RGLSource(BRDFSource):
 
     measured = True
     reciprocal = False
+    # eval is the full interpolant of the dense measurement; the 8192 sensor positions
+    # of samples() crowd the specular peak, and fits on them alone extrapolate badly
+    # elsewhere (chm_mint: validation log RMSE 2.67 from them vs 0.78 from 200k pairs)
+    sample_fit = False
 
     def __init__(self, path):
         path = Path(path)

@@ -355,3 +355,17 @@ def test_fuzz_random_bytes(tmp_path, blob, magic):
     p.write_bytes((b"tensor_file\0\x01\x00" if magic else b"") + blob)
     with pytest.raises(FileFormatError):
         RGLSource(p)
+
+
+def test_rgl_is_fitted_and_validated_as_a_dense_table():
+    """RGL's eval stands for the dense measurement: fits sample it at random pairs and the
+    evaluation validates on fresh pairs, instead of using the 8192 peak-crowded sensor points."""
+    from brdfactor.evaluation.evaluate import is_scattered
+    from brdfactor.factor.fit import fit
+
+    src = RGLSource(rgl_path("chm_mint"))
+    assert len(src.samples()) < 50_000 and not is_scattered(src)
+    model = fit(src, samples=None, validation=0, seed=0, progress=False)
+    assert model.meta["origin"] == "random pairs"
+    # measured sources that are their samples still fit on them
+    assert brdfactor.open_source(f"{shared_path('curet', 'abrdf.dat')}#5").sample_fit
