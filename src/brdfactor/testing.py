@@ -27,6 +27,7 @@ TOL = {
     "solver_agree": 1e-4,      # solvers reach the same solution
     "gpu_cpu_psnr": 45.0,      # dB: GPU render vs CPU shading of the same G-buffer
     "gpu_lookup_unorm8": 1 / 255,  # abs error of one rgba8unorm bilinear lookup (lavapipe filters in 8 bits)
+    "gpu_lookup_log8": 1 / 255,  # abs error of one filtered log8 code in [0, 1] (as unorm8)
     "gpu_lookup_float16": 1 / 512,  # abs error of one rgba16float lookup (GPUs weight with 8 fractional bits)
     "gpu_lambert_psnr": 50.0,  # dB: factored Lambertian / tabulated constant vs analytic Lambertian image
     "gpu_tabulated_psnr": 40.0,  # dB: 45x45x8 Rusinkiewicz table of a smooth isotropic BRDF vs the BRDF

@@ -42,7 +42,7 @@ from .._io import load_npz, savez_atomic
 from ..base.source import BRDFSource
 from ..errors import BRDFactorError, FileFormatError, InputError
 from ..factor.maps import get_map
-from ..factor.texture import bilinear_weights, quantize_float16
+from ..factor.texture import bilinear_weights, quantize_float16, quantize_srgb8
 from .params import get_param
 
 FORMAT = "brdfactor.separable"
@@ -85,16 +85,20 @@ def _stack(textures, what):
 
 
 def quantize_texture(tex: np.ndarray, bits) -> np.ndarray:
-    """What a texture holds after storage at *bits* (None, 8 or 16), see the module
-    docstring: 8 bits = unorm8 (snorm8 when signed) of tex / max|tex| per channel."""
+    """What a texture holds after storage at *bits* (None, 8 / "unorm8", "srgb8" or 16),
+    see the module docstring: 8 bits = unorm8 (snorm8 when signed) of tex / max|tex| per
+    channel; "srgb8" = an ``rgba8unorm-srgb`` texture of tex / max (decoded before
+    filtering, so lookups stay linear; snorm8 when signed, sRGB has no signed format)."""
     if bits in (None, "none", "float32", "float64"):
         return tex
     if bits in (16, "16", "float16"):
         return quantize_float16(tex)
-    if bits not in (8, "8", "unorm8"):
-        raise InputError(f"quantize must be None, 8 or 16, got {bits!r}")
+    if bits not in (8, "8", "unorm8", "srgb8"):
+        raise InputError(f"quantize must be None, 8 / 'unorm8', 'srgb8' or 16, got {bits!r}")
     m = np.abs(tex).max(axis=(0, 1), keepdims=True)
     m = np.where(m > 0, m, 1.0)
+    if bits == "srgb8" and tex.min() >= 0:
+        return quantize_srgb8(tex / m) * m
     levels = 255.0 if tex.min() >= 0 else 127.0
     return np.round(tex / m * levels) / levels * m
 
@@ -119,6 +123,9 @@ class SeparableBRDF(BRDFSource):
     measured = False
     isotropic = False
     reciprocal = False  # g != h in general: not reciprocal by construction
+    #: the 8-bit storage the evaluation charges: sRGB for non-negative textures
+    #: (GPU-decoded, linear filtering), snorm8 for signed ones (quantize_texture)
+    storage_8bit = "srgb8"
 
     def __init__(self, g, h, param="wiwo", maps="parabolic", meta: dict | None = None,
                  name: str | None = None):
@@ -163,7 +170,7 @@ class SeparableBRDF(BRDFSource):
 
     # -- evaluation --
     def eval(self, wi, wo, *, check: bool = True, quantize=None) -> np.ndarray:
-        """Evaluate the sum (see :meth:`BRDFSource.eval`); *quantize* None, 8 or 16
+        """Evaluate the sum (see :meth:`BRDFSource.eval`); *quantize* None, 8, "srgb8" or 16
         evaluates with textures as stored at that precision (:func:`quantize_texture`)."""
         if quantize is None:
             return super().eval(wi, wo, check=check)

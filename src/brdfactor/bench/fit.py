@@ -141,7 +141,7 @@ def run(args) -> dict:
         return {"resolution": res, "solver": solver, "samples": len(sset), "wall_s": wall,
                 "wall_s_all": walls if solver == "fast" else [wall],
                 "solve_s": m["times"]["solve_s"], "peak_traced_bytes": int(peak), "maxrss_growth_bytes": int(drss),
-                "validation_rel_rms": ev["float"]["rel_rms"], "validation_rel_rms_8bit": ev["unorm8"]["rel_rms"],
+                "validation_rel_rms": ev["float"]["rel_rms"], "validation_rel_rms_8bit": ev["8bit"]["rel_rms"],
                 "validation_log_rmse": ev["float"]["log_rmse"], "iterations": m["solve"]["iterations"],
                 "residual": m["solve"]["residual"], "converged": m["solve"]["converged"], "tol": tol,
                 "solver_info": {k: v for k, v in m["solve"]["info"].items()

@@ -8,8 +8,10 @@ until the GPU is done, :meth:`brdfactor.render.renderer.Renderer.time_frames`) f
 
 =============  =================================================================
 factored       a pqp factorization, 32×32 parabolic textures (``--factors FILE``
-               for a real one), 8-bit textures: 3 bilinear lookups per light
-               (p(ωo) once per pixel)
+               for a real one), 8-bit log8 textures (``--texture-format``): 2
+               bilinear lookups per light (p(ωo) once per pixel)
+factored_unorm8 the same factorization with linear ``unorm8`` textures (no decode),
+               timed too when the format is not already unorm8
 lambert        plain Lambertian shading, no lookup: the baseline
 tabulated      the same BRDF tabulated at MERL resolution (90×90×180 RGB,
                rgba16float 3-D texture, trilinear in Rusinkiewicz coordinates)
@@ -41,7 +43,8 @@ def add_arguments(p):
                         "'knot@90000' needs no shared data)")
     p.add_argument("--lights", default="1,4,8", help="comma-separated light counts (default 1,4,8)")
     p.add_argument("--factors", metavar="FILE", help="factor file to render (default: planted pqp 32x32)")
-    p.add_argument("--texture-format", choices=["unorm8", "float16"], default="unorm8")
+    p.add_argument("--texture-format", choices=["log8", "unorm8", "float16"], default="log8",
+                   help="factor texture format (default log8, the renderer's default)")
     p.add_argument("--no-tabulated", action="store_true", help="skip the tabulated mode (saves tabulating)")
 
 
@@ -58,14 +61,16 @@ def _size(text):
 
 
 def planted_pqp(res: int = 32):
-    """A smooth anisotropic pqp factorization with ``res``×``res`` parabolic textures."""
+    """A smooth anisotropic pqp factorization with ``res``×``res`` parabolic textures
+    (log interpolation, as brdfactor's fits: rendered from log8 textures)."""
     from ..factor.model import FactoredBRDF
 
     y, x = np.mgrid[0:res, 0:res] / (res - 1)
     r2 = ((x - 0.5) ** 2 + (y - 0.5) ** 2)[..., None]
     p = 0.35 + 0.65 * np.exp(-1.5 * r2) * np.array([1.0, 0.85, 0.7])
     q = 0.05 + 0.95 * np.exp(-25.0 * ((x - 0.5) ** 2 + 0.3 * (y - 0.5) ** 2))[..., None] * np.array([1.0, 0.95, 0.9])
-    return FactoredBRDF([p, q], [0.9, 0.8, 0.7], "pqp", "parabolic", name="planted-pqp-32")
+    return FactoredBRDF([p, q], [0.9, 0.8, 0.7], "pqp", "parabolic", name="planted-pqp-32",
+                        interpolation="log")
 
 
 def ring_lights(n: int):
@@ -117,6 +122,10 @@ def run(args) -> dict:
     radius = float(np.linalg.norm(hi - lo) / 2)
     cam = Camera(eye=centre + np.array([0.0, 0.1, 2.9]) * radius, target=centre, fov_y=40.0, width=w, height=h)
     materials = {"factored": fac, "lambert": LambertMaterial([0.8, 0.8, 0.8])}
+    formats = {"factored": args.texture_format}
+    if args.texture_format != "unorm8":  # the linear 8-bit twin: the cost of decoding
+        materials["factored_unorm8"] = fac
+        formats["factored_unorm8"] = "unorm8"
     if not args.no_tabulated:
         materials["tabulated"] = tabulate(fac)
     r = Renderer(texture_format=args.texture_format)
@@ -127,12 +136,13 @@ def run(args) -> dict:
         lights = ring_lights(n)
         times = {m: [] for m in materials}
         for m, mat in materials.items():  # warm-up: pipelines, uploads
-            r.time_frames(mesh, mat, cam, lights, frames=1, warmup=1)
+            r.time_frames(mesh, mat, cam, lights, frames=1, warmup=1, texture_format=formats.get(m))
         done = 0
         while done < args.frames:
             k = min(block, args.frames - done)
             for m, mat in materials.items():
-                times[m].extend(r.time_frames(mesh, mat, cam, lights, frames=k, warmup=0))
+                times[m].extend(r.time_frames(mesh, mat, cam, lights, frames=k, warmup=0,
+                                              texture_format=formats.get(m)))
             done += k
         row = {"lights": n}
         for m in materials:
@@ -141,23 +151,31 @@ def run(args) -> dict:
             row[f"ms_{m}_median"] = float(1e3 * np.median(t))
             row[f"ms_{m}_p90"] = float(1e3 * np.percentile(t, 90))
         row["ratio_factored_lambert"] = row["fps_factored"] / row["fps_lambert"]
+        if "factored_unorm8" in materials:
+            row["ratio_factored_unorm8_lambert"] = row["fps_factored_unorm8"] / row["fps_lambert"]
         if "tabulated" in materials:
             row["ratio_tabulated_lambert"] = row["fps_tabulated"] / row["fps_lambert"]
         rows.append(row)
-    bits = 8 if args.texture_format == "unorm8" else 16
-    storage = {"factored": fac.storage_bytes(bits), "lambert": materials["lambert"].storage_bytes()}
+    bits = 16 if args.texture_format == "float16" else 8
+    storage = {"factored": fac.storage_bytes(bits, encoding=args.texture_format),
+               "lambert": materials["lambert"].storage_bytes()}
+    if "factored_unorm8" in materials:
+        storage["factored_unorm8"] = fac.storage_bytes(8, encoding="unorm8")
     if "tabulated" in materials:
         storage["tabulated"] = materials["tabulated"].storage_bytes(16)
     result = {
         "adapter": adapter_summary(), "size": [w, h], "mesh": mesh.name, "triangles": mesh.n_triangles,
         "coverage": coverage, "frames": args.frames, "texture_format": args.texture_format,
+        "modes": {m: formats.get(m, "-") for m in materials},
         "factored": {"name": fac.name, "layout": fac.layout.name,
                      "resolutions": [list(t.shape[:2]) for t in fac.textures]},
         "results": rows, "storage_bytes": storage, "paper": PAPER, "target_ratio_4_lights": TARGET_RATIO,
     }
     for m in materials:
         result[f"fps_{m}"] = {str(row["lights"]): row[f"fps_{m}"] for row in rows}
-    result["ratio_factored_lambert"] = {str(row["lights"]): row["ratio_factored_lambert"] for row in rows}
+    for key in ("ratio_factored_lambert", "ratio_factored_unorm8_lambert"):
+        if key in rows[0]:
+            result[key] = {str(row["lights"]): row[key] for row in rows}
     _print(result, materials)
     return result
 
@@ -165,15 +183,15 @@ def run(args) -> dict:
 def _print(res, materials):
     w, h = res["size"]
     print(f"render bench on {res['adapter']}: {w}x{h}, {res['mesh']} ({res['triangles']:,} triangles, "
-          f"{100 * res['coverage']:.0f}% of pixels), median of {res['frames']} frames")
-    head = f"{'lights':>6} " + " ".join(f"{'fps ' + m:>14}" for m in materials) + \
-        f" {'factored/lambert':>17}" + (f" {'tabulated/lambert':>18}" if "tabulated" in materials else "")
+          f"{100 * res['coverage']:.0f}% of pixels), median of {res['frames']} frames; "
+          f"factored textures {res['texture_format']}")
+    ratios = [k for k in ("factored", "factored_unorm8", "tabulated") if k in materials]
+    head = f"{'lights':>6} " + " ".join(f"{'fps ' + m:>20}" for m in materials) + \
+        "".join(f" {m + '/lambert':>24}" for m in ratios)
     print(head)
     for row in res["results"]:
-        line = f"{row['lights']:>6} " + " ".join(f"{row['fps_' + m]:>14.2f}" for m in materials) + \
-            f" {row['ratio_factored_lambert']:>17.2f}"
-        if "tabulated" in materials:
-            line += f" {row['ratio_tabulated_lambert']:>18.2f}"
+        line = f"{row['lights']:>6} " + " ".join(f"{row['fps_' + m]:>20.2f}" for m in materials) + \
+            "".join(f" {row['fps_' + m] / row['fps_lambert']:>24.2f}" for m in ratios)
         print(line)
     p = res["paper"]
     print(f"paper ({p['gpu']}): factored {p['fps_factored']:.0f} fps / Lambertian {p['fps_lambert']:.0f} fps "

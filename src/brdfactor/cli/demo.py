@@ -101,7 +101,7 @@ def run(args) -> int:
         if gpu.available():
             from ..render.renderer import Renderer
 
-            renderer = Renderer(texture_format="unorm8")
+            renderer = Renderer(texture_format=fac.storage_8bit)
     t0 = time.perf_counter()
     if renderer is not None:
         mesh = get_mesh(args.mesh)
@@ -115,7 +115,7 @@ def run(args) -> int:
     else:
         print(f"[3/4] no GPU: shading the ray-traced sphere on the CPU, {w}×{h}, 3 lights")
         gb = raytrace_sphere_gbuffer(camera)
-        test_hdr, test = shade_gbuffer(gb, camera, lights, fac, quantize=8)
+        test_hdr, test = shade_gbuffer(gb, camera, lights, fac, quantize=fac.storage_8bit)
         frame_ms, where = None, "CPU, sphere"
     t_render = time.perf_counter() - t0
     print("[4/4] shading the exact BRDF on the same pixels (CPU reference) and comparing")
@@ -151,8 +151,8 @@ def run(args) -> int:
                 return None
         return d
 
-    rel = pick(errors, "validation", "unorm8", "rel_rms")
-    logr = pick(errors, "validation", "unorm8", "log_rmse")
+    rel = pick(errors, "validation", "8bit", "rel_rms")
+    logr = pick(errors, "validation", "8bit", "log_rmse")
     print()
     print(f"  material       {source.name} ({args.material})")
     print(f"  factorization  α·p·q·p, 2 maps {args.resolution}×{args.resolution}, "

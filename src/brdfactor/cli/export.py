@@ -1,8 +1,10 @@
 """``brdfactor export FILE --wgsl DIR`` / ``--glsl DIR``: a drop-in shader for an engine.
 
 Writes a stand-alone shader function ``brdf_factored(l, v) -> vec3`` (α baked in,
-texture and sampler bindings declared), the textures (8-bit PNG and float32 .npy),
-and a README.md on the bindings, the frame convention and the inputs.
+texture and sampler bindings declared), the textures — for a log-interpolated fit
+(brdfactor's default) ``log8``: 8-bit PNG codes of the log texels, decoded in the
+shader; for a linear one 8-bit PNG and float32 .npy of the texels (``--encoding``
+overrides) — and a README.md on the bindings, the frame convention and the inputs.
 """
 from __future__ import annotations
 
@@ -13,8 +15,12 @@ def register(sub):
     p.add_argument("file", metavar="FILE", help="factor file (.bfac), or any spec that opens as a factored BRDF")
     p.add_argument("--wgsl", metavar="DIR", help="write a WebGPU (WGSL) shader and its textures into DIR")
     p.add_argument("--glsl", metavar="DIR", help="write a GLSL 4.50 shader and its textures into DIR")
+    p.add_argument("--encoding", choices=["log8", "linear"], default=None,
+                   help="texture encoding: log8 (8-bit log codes, decoded in the shader: uniform "
+                        "relative precision) or linear (rgba8unorm PNG / rgba16float .npy); default: "
+                        "the model's own (log8 for log-interpolated fits, linear otherwise)")
     p.add_argument("--textures", choices=["png", "npy", "both"], default="both",
-                   help="texture files to write: 8-bit PNG, float32 .npy, or both (default)")
+                   help="linear encoding: texture files to write, 8-bit PNG, float32 .npy, or both (default)")
     p.set_defaults(func=run)
 
 
@@ -35,7 +41,7 @@ def run(args) -> int:
     for flag, fn in (("wgsl", export_wgsl), ("glsl", export_glsl)):
         out = getattr(args, flag)
         if out:
-            files = fn(brdf, out, formats=formats)
+            files = fn(brdf, out, formats=formats, encoding=args.encoding)
             print(f"{out}: {flag.upper()} shader for {brdf.name} (layout {brdf.layout.name}): "
                   f"{', '.join(files)}")
     return 0

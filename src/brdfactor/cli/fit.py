@@ -77,7 +77,7 @@ def summary(fac) -> str:
         e = err.get(where)
         if not e:
             continue
-        for q in ("float", "unorm8"):
+        for q in ("float", "8bit"):
             if q in e:
                 x = e[q]
                 lines.append(f"  {where:10s} {q:6s}: rel RMS {x['rel_rms']:.4g}  log RMSE {x['log_rmse']:.4g}"

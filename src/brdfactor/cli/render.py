@@ -63,8 +63,10 @@ def register(sub):
     p.add_argument("--exposure", type=float, default=1.0, help="multiplier before the tone map (default 1)")
     p.add_argument("--tonemap", default="reinhard", choices=["reinhard", "clamp"],
                    help="tone map (default reinhard: x/(1+x))")
-    p.add_argument("--texture-format", default="unorm8", choices=["unorm8", "float16"],
-                   help="GPU texture format of factor textures (default unorm8)")
+    p.add_argument("--texture-format", default=None, choices=["log8", "unorm8", "float16"],
+                   help="GPU texture format of factor textures: log8 (8-bit log codes decoded in the "
+                        "shader), unorm8 (linear 8-bit) or float16; default: the model's own 8-bit "
+                        "storage (log8 for log-interpolated fits, unorm8 for linear ones)")
     p.add_argument("--compare-exact", metavar="SOURCE",
                    help="also render SOURCE with the CPU reference on the same G-buffer and "
                         "write OUT_exact.png, OUT_diff.png and OUT_metrics.json")
@@ -156,10 +158,6 @@ def parse_camera(text: str, width: int, height: int):
 
 
 # ----------------------------------------------------------------- rendering
-def _quantize(fmt: str):
-    return 8 if fmt == "unorm8" else 16
-
-
 def _renderer(args):
     """The GPU renderer, or None when --cpu or no adapter."""
     if args.cpu:
@@ -208,12 +206,12 @@ def run(args) -> int:
     exact = open_source(args.compare_exact) if args.compare_exact else None
     mesh = get_mesh(args.mesh)  # validated even when the sphere is ray-traced
     renderer = _renderer(args)
-    q = _quantize(args.texture_format)
+    q = tf = args.texture_format or getattr(source, "storage_8bit", "unorm8")
     t0 = time.perf_counter()
     gb = None
     if isinstance(source, FactoredBRDF) and renderer is not None:
         res = renderer.render(mesh, source, camera, lights, exposure=args.exposure, operator=args.tonemap,
-                              texture_format=args.texture_format)
+                              texture_format=tf)
         srgb, hdr, mask, how = res.image, res.hdr, res.mask, "GPU"
     else:
         gb, how = _gbuffer(args, renderer, mesh, camera)
@@ -239,7 +237,7 @@ def run(args) -> int:
         metrics = compare(ex_srgb, test, ex_hdr, hdr, mask)
         metrics.update({"source": args.source, "exact": args.compare_exact, "mesh": mesh_name,
                         "triangles": n_tri, "size": [w, h], "render": how,
-                        "texture_format": args.texture_format, "exposure": args.exposure,
+                        "texture_format": tf, "exposure": args.exposure,
                         "tonemap": args.tonemap, "covered_pixels": int(np.count_nonzero(mask))})
         stem = out.with_suffix("")
         outputs[Path(f"{stem}_exact.png")] = ("png", ex_srgb)

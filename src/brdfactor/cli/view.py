@@ -38,7 +38,8 @@ def register(sub):
                    help="factor files (.bfac) or any BRDF source (tabulated first)")
     p.add_argument("--mesh", default="sphere", help="mesh spec (default sphere; e.g. teapot, venus, bunny.obj)")
     p.add_argument("--size", default="960x720", metavar="WxH", help="window size (default 960x720)")
-    p.add_argument("--texture-format", choices=["unorm8", "float16"], default="unorm8")
+    p.add_argument("--texture-format", choices=["log8", "unorm8", "float16"], default=None,
+                   help="factor texture format (default: each model's own 8-bit storage)")
     p.add_argument("--exposure", type=float, default=1.0, help="initial exposure multiplier (default 1)")
     p.add_argument("--tonemap", choices=["reinhard", "clamp"], default="reinhard")
     p.add_argument("--lights", type=int, default=1,

@@ -1,8 +1,10 @@
 r"""Evaluation of a fitted approximation against its source: BRDF-space and image-space errors.
 
 BRDF space (:func:`brdfactor.factor.metrics.errors`, with :math:`\hat f` the
-approximation as **stored**, textures at 8 bits — ``eval(..., quantize=8)``; the
-float figures are reported beside them):
+approximation as **stored**, textures at 8 bits in the model's own 8-bit encoding —
+``eval(..., quantize=approx.storage_8bit)``: ``log8`` for factored models, ``srgb8``
+(snorm8 when signed) for separable ones; :func:`stored_8bit`. The float figures are
+reported beside them):
 
 ``rel_rms``   :math:`\sqrt{\overline{((\hat f - f)/f)^2}}`;
 ``log_rmse``  :math:`\sqrt{\overline{(\log\max(\hat f, 10^{-3}f) - \log f)^2}}` — the
@@ -73,29 +75,37 @@ def is_scattered(source) -> bool:
     return ss is not None and len(ss) < SCATTERED_MAX
 
 
+def stored_8bit(approx):
+    """The ``quantize`` argument of *approx* stored at 8 bits (its ``storage_8bit``, else unorm8)."""
+    return getattr(approx, "storage_8bit", 8)
+
+
 def brdf_errors(approx, wi, wo, f, valid=None) -> dict:
     """Errors of *approx* at pairs ``wi, wo (N, 3)`` against reference ``f (N, 3)``.
 
-    Returns ``{"float": {...}, "unorm8": {...}}`` with the metrics of the module
-    docstring (``count`` the valid entries), ``log_rmse`` with the clamp.
+    Returns ``{"float": {...}, "8bit": {...}, "encoding": name}`` with the metrics of the
+    module docstring (``count`` the valid entries), ``log_rmse`` with the clamp;
+    "8bit" with the textures as stored (:func:`stored_8bit`).
     """
     from ..factor.metrics import errors
 
     f = np.asarray(f, dtype=np.float64)
     out = {}
-    for key, q in (("float", None), ("unorm8", 8)):
+    for key, q in (("float", None), ("8bit", stored_8bit(approx))):
         fh = approx.eval(wi, wo, check=False, quantize=q)
         e = errors(fh, f, valid, wi, wo)
         with np.errstate(invalid="ignore"):
             floor = np.where(np.isfinite(f) & (f > 0), LOG_FLOOR_REL * f, 0.0)
         e["log_rmse"] = errors(np.maximum(np.nan_to_num(fh, nan=0.0), floor), f, valid)["log_rmse"]
         out[key] = e
+    out["encoding"] = str(stored_8bit(approx))
     return out
 
 
 # ----------------------------------------------------------------------------- images
 class _Stored(BRDFSource):
-    """*approx* as the renderer holds it: textures at *bits*, values clamped to >= 0."""
+    """*approx* as the renderer holds it: textures at *bits* (a ``quantize`` argument),
+    values clamped to >= 0."""
 
     def __init__(self, approx, bits):
         self.approx, self.bits, self.name = approx, bits, getattr(approx, "name", "approx")
@@ -154,8 +164,9 @@ def _venus_gbuffer(cam):
         return None, f"skipped: {type(exc).__name__}: {exc}"
 
 
-def image_metrics(source, approx, images=("sphere",), size: int = 256, bits: int = 8) -> dict:
-    """PSNR and ꟻLIP of *approx* vs *source* on each scene of *images*.
+def image_metrics(source, approx, images=("sphere",), size: int = 256, bits=None) -> dict:
+    """PSNR and ꟻLIP of *approx* vs *source* on each scene of *images*, the textures as
+    stored (*bits*: a ``quantize`` argument; default the model's 8-bit storage).
 
     Returns ``{scene: {"psnr", "flip", "psnr_hdr", "rel_error_mean", ..., "note"}}``
     (masked figures: covered pixels only), or ``{scene: {"skipped": note}}``.
@@ -165,7 +176,7 @@ def image_metrics(source, approx, images=("sphere",), size: int = 256, bits: int
 
     out = {}
     cam, lights = scene(size)
-    stored = _Stored(approx, bits)
+    stored = _Stored(approx, stored_8bit(approx) if bits is None else bits)
     for name in images:
         gb, note = gbuffer(name, size)
         if gb is None:
@@ -187,7 +198,7 @@ def _finish(source, approx, val: dict, images, image_size, fit_time=None) -> dic
     res = {"source": getattr(source, "name", str(source)), "method": approx.meta.get("method"),
            "validation": val}
     for k in METRICS:
-        res[k] = val["unorm8"].get(k)
+        res[k] = val["8bit"].get(k)
         res[k + "_float"] = val["float"].get(k)
     t0 = time.perf_counter()
     ims = image_metrics(source, approx, tuple(images or ()), image_size) if images else {}
@@ -312,7 +323,7 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
     ss = source.samples() if getattr(source, "measured", False) else None
     if ss is None:
         raise InputError(f"{source.name}: cross-validated evaluation needs a measured source with samples")
-    preds = {"float": [], "unorm8": []}
+    preds = {"float": [], "8bit": []}
     rows_all = []
     t_cv = time.perf_counter()
     folds = fold_rows(len(ss), int(k), seed)
@@ -323,14 +334,14 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
         train = np.setdiff1d(np.arange(len(ss)), test, assume_unique=True)
         model = method.fit(TrainingSource(subset(ss, train), source), seed=seed)
         preds["float"].append(model.eval(ss.wi[test], ss.wo[test], check=False))
-        preds["unorm8"].append(model.eval(ss.wi[test], ss.wo[test], check=False, quantize=8))
+        preds["8bit"].append(model.eval(ss.wi[test], ss.wo[test], check=False, quantize=stored_8bit(model)))
         rows_all.append(test)
     t_cv = time.perf_counter() - t_cv
     rows = np.concatenate(rows_all)
 
     class _Pred:  # replays the held-out predictions through brdf_errors
         def eval(self, wi, wo, check=False, quantize=None):
-            return np.vstack(preds["float" if quantize is None else "unorm8"])
+            return np.vstack(preds["float" if quantize is None else "8bit"])
 
     val = brdf_errors(_Pred(), ss.wi[rows], ss.wo[rows], ss.f[rows], ss.valid[rows])
     val["kind"] = f"{int(k)}-fold held-out measurements"

@@ -51,7 +51,7 @@ SVD_TERMS = 4
 NMF_TERMS = 4
 
 PAPER_OPTIONS = {"layout": "pqp", "map": "parabolic", "resolution": 32, "lam": PAPER_LAM,
-                 "solver": "qmr", "weights": "uniform"}
+                 "solver": "qmr", "weights": "uniform", "interpolation": "linear"}
 
 #: Settings of ``best`` for analytic and dense measured sources: λ fixed, 2 Gauss–Newton
 #: steps on the rendered product (``refine=2``), and the layout/map chosen per material

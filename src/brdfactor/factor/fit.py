@@ -225,7 +225,7 @@ class SampleSource(BRDFSource):
         raise InputError(f"{self.name}: a bare sample set cannot be evaluated at new directions")
 
 
-def build_model(problem, X, observed, meta=None, name=None) -> FactoredBRDF:
+def build_model(problem, X, observed, meta=None, name=None, interpolation="linear") -> FactoredBRDF:
     r"""Solution ``X (n, 3)`` -> :class:`FactoredBRDF` with textures in (0, 1].
 
     Each texture (per channel) is divided by its maximum over the texels that data
@@ -244,12 +244,13 @@ def build_model(problem, X, observed, meta=None, name=None) -> FactoredBRDF:
         out.append(np.exp(np.minimum(lt - m, 0.0)))
     for _, t in problem.layout.factors:
         log_alpha = log_alpha + maxima[t]
-    return FactoredBRDF(out, np.exp(log_alpha), problem.layout, problem.maps, meta=meta, name=name)
+    return FactoredBRDF(out, np.exp(log_alpha), problem.layout, problem.maps, meta=meta, name=name,
+                        interpolation=interpolation)
 
 
 def fit(source, *, layout="pqp", map="parabolic", resolution=32, lam=0.1, solver="fast", samples=None,
         weights="uniform", cv=None, seed=0, invalid="mask", validation=100_000, progress=True,
-        rotate=True, tol=1e-10, lam_grid=None, refine=0) -> FactoredBRDF:
+        rotate=True, tol=1e-10, lam_grid=None, refine=0, interpolation=None) -> FactoredBRDF:
     r"""Factor a BRDF into positive texture maps (McCool, Ang & Ahmad 2001).
 
     Parameters
@@ -285,9 +286,15 @@ def fit(source, *, layout="pqp", map="parabolic", resolution=32, lam=0.1, solver
     tol : float
         Relative residual at which the solvers stop.
     refine : int
-        Gauss–Newton steps fitting the renderer's product of bilinear lookups
-        instead of the log-linear surrogate (:mod:`brdfactor.factor.refine`);
-        0 (default) keeps the paper's surrogate solution.
+        Gauss–Newton steps fitting a *linear*-interpolation model's product of
+        bilinear lookups instead of the log-linear surrogate
+        (:mod:`brdfactor.factor.refine`); 0 (default) keeps the least-squares solution.
+    interpolation : {None, "log", "linear"}
+        How the model's lookups combine their taps (:mod:`brdfactor.factor.model`).
+        ``"log"`` (default when ``refine`` is 0): geometric, exactly the model the
+        linear system solves (stored and rendered as ``log8``). ``"linear"`` (default
+        with ``refine``): the 2001 paper's texture-value filtering, for which the
+        least-squares solution is a surrogate.
 
     Returns
     -------
@@ -311,6 +318,14 @@ def fit(source, *, layout="pqp", map="parabolic", resolution=32, lam=0.1, solver
         raise unknown_choice("weights", weights, WEIGHTS)
     if not (lam == "auto" or (np.isscalar(lam) and float(lam) >= 0)):
         raise InputError(f"lam must be a number >= 0 or 'auto', got {lam!r}")
+    if interpolation is None:
+        interpolation = "linear" if refine else "log"
+    from .model import INTERPOLATIONS
+    if interpolation not in INTERPOLATIONS:
+        raise unknown_choice("interpolation", interpolation, INTERPOLATIONS)
+    if refine and interpolation == "log":
+        raise FitError("refine fits the linear-interpolation product; with interpolation='log' the "
+                       "least-squares solution is already exact (use refine=0, or interpolation='linear')")
     problem = Problem.make(layout, map, resolution)
     times = {}
 
@@ -372,7 +387,8 @@ def fit(source, *, layout="pqp", map="parabolic", resolution=32, lam=0.1, solver
         return Regulariser(p, lam_used if lam_value is None else lam_value, float(np.mean(data.weight_total)))
 
     def build(p, X, observed, meta=None):
-        return build_model(p, X, observed, meta=meta, name=f"{src.name} ({problem.layout.name})")
+        return build_model(p, X, observed, meta=meta, name=f"{src.name} ({problem.layout.name})",
+                           interpolation=interpolation)
 
     # -- λ --
     cv_report = None
@@ -419,7 +435,7 @@ def fit(source, *, layout="pqp", map="parabolic", resolution=32, lam=0.1, solver
     fs = data.subset(rows)
     f_ref = np.where(fs.c > 0, np.exp(fs.b), np.nan)
     err = {"fit": {"float": error_metrics(fac.eval(fs.wi, fs.wo, check=False), f_ref, fs.c > 0, fs.wi, fs.wo),
-                   "unorm8": error_metrics(fac.eval(fs.wi, fs.wo, check=False, quantize=8), f_ref,
+                   "8bit": error_metrics(fac.eval(fs.wi, fs.wo, check=False, quantize=fac.storage_8bit), f_ref,
                                            fs.c > 0, fs.wi, fs.wo)}}
     if scattered and (validation or cv):
         from .cv import cross_validate
@@ -446,7 +462,7 @@ def fit(source, *, layout="pqp", map="parabolic", resolution=32, lam=0.1, solver
         "maps": [m.spec() for m in problem.maps], "resolutions": [list(s) for s in problem.sizes],
         "lam": lam_used, "lam_requested": lam, "lam_scaling": "lam * total data weight / texels",
         "solver": solver, "weights": weights, "weights_how": w_how, "invalid": invalid,
-        "seed": int(seed), "refine": int(refine), "samples": int(n_meas), "rows": int(len(data)), "rotation_copies": copies,
+        "seed": int(seed), "refine": int(refine), "interpolation": interpolation, "samples": int(n_meas), "rows": int(len(data)), "rotation_copies": copies,
         "invalid_counts": counts, "errors": err, "times": times, "solve": result.to_dict(),
         "cv": _strip(cv_report),
     })

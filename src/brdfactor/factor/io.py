@@ -25,6 +25,7 @@ compatibility)::
                  "texture_names": [str, ...]}          (Layout.to_dict)
     "maps":     [map spec, ...]        one per texture, e.g. "parabolic:shrink=0.875"
     "alpha":    [R, G, B]              finite, > 0 (JSON numbers, exact repr)
+    "interpolation": "linear" | "log"  optional (absent: "linear"), FactoredBRDF.interpolation
     "textures": [{"name": str, "shape": [H, W, 3],
                   "dtype": "<f8" | "<f4", "encoding": "raw" | "zlib",
                   "nbytes": payload bytes, "crc32": CRC-32 of the payload}, ...]
@@ -135,7 +136,7 @@ def to_bytes(fac: FactoredBRDF, *, dtype: str = "float64", compress: bool = Fals
     header = {
         "format": "brdfactor.factor", "version": VERSION, "name": str(fac.name),
         "layout": fac.layout.to_dict(), "maps": [m.spec() for m in fac.maps],
-        "alpha": [float(a) for a in fac.alpha], "textures": entries,
+        "alpha": [float(a) for a in fac.alpha], "interpolation": fac.interpolation, "textures": entries,
         "meta": to_jsonable(fac.meta), "created_by": f"brdfactor {__version__}",
     }
     hb = json.dumps(header, allow_nan=False, sort_keys=False, indent=None).encode("utf-8")
@@ -262,7 +263,10 @@ def _from_header(hdr, data, pos, path) -> FactoredBRDF:
         _require(np.all(t >= 0), path, f"{where}: {int((t < 0).sum())} negative texels")
         textures.append(t)
     _require(pos == len(data), path, f"{len(data) - pos} unexpected trailing bytes after the textures")
-    return FactoredBRDF(textures, alpha, layout=layout, maps=maps, meta=meta, name=hdr["name"])
+    interp = hdr.get("interpolation", "linear")  # absent in files of brdfactor 0.1: linear
+    _require(interp in ("linear", "log"), path, f"interpolation must be 'linear' or 'log', got {interp!r}")
+    return FactoredBRDF(textures, alpha, layout=layout, maps=maps, meta=meta, name=hdr["name"],
+                        interpolation=interp)
 
 
 def load(path) -> FactoredBRDF:
@@ -289,6 +293,9 @@ def check_2001(fac: FactoredBRDF) -> None:
     (layout pqp, parabolic maps with shrink 7/8, square textures of one size,
     no extra term)."""
     _check_model(fac)
+    if fac.interpolation != "linear":
+        raise InputError("the 2001 database is rendered with linear texture lookups; this model uses "
+                         f"{fac.interpolation!r} interpolation (fit it with interpolation='linear')")
     if fac.layout.to_dict()["factors"] != LAYOUTS["pqp"].to_dict()["factors"]:
         raise InputError(f"the 2001 database holds p·q·p models only; this one has layout "
                          f"{fac.layout.name!r}")

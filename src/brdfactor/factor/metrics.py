@@ -49,10 +49,10 @@ def errors(f_hat: np.ndarray, f: np.ndarray, valid: np.ndarray | None = None, wi
 
 def evaluate(fac, wi, wo, f, valid=None) -> dict:
     """Errors of FactoredBRDF *fac* at pairs (wi, wo) against *f*: ``{"float": ...,
-    "unorm8": ...}``, the latter with textures quantised to 8 bits as the renderer
-    samples them (:meth:`FactoredBRDF.eval` with ``quantize=8``)."""
+    "8bit": ...}``, the latter with textures stored at 8 bits as the renderer samples
+    them by default (:meth:`FactoredBRDF.eval` with ``quantize=fac.storage_8bit``, log8)."""
     return {"float": errors(fac.eval(wi, wo, check=False), f, valid, wi, wo),
-            "unorm8": errors(fac.eval(wi, wo, check=False, quantize=8), f, valid, wi, wo)}
+            "8bit": errors(fac.eval(wi, wo, check=False, quantize=fac.storage_8bit), f, valid, wi, wo)}
 
 
 def laplacian_energy(fac) -> float:

@@ -3,7 +3,28 @@ r"""The factored BRDF: textures, α, a layout and maps — itself a BRDF source.
 .. math:: f(\omega_i, \omega_o) \approx \alpha_c \prod_j T_{t(j),c}\big(m_{t(j)}(\pi_j(\omega_i, \omega_o))\big)
 
 per colour channel *c*, each lookup bilinear with clamp-to-edge exactly as the
-renderer's shader does it (:mod:`brdfactor.factor.texture`).
+renderer's shader does it (:mod:`brdfactor.factor.texture`). How the four taps combine
+is the model's ``interpolation``:
+
+``"linear"``  :math:`T(s) = \sum_k w_k T_k` — a texture of the values, filtered by the
+              GPU (the 2001 paper's renderer);
+``"log"``     :math:`T(s) = \exp \sum_k w_k \log T_k` — geometric interpolation: exactly
+              the model of the homomorphic linear system (:math:`\log f = \log\alpha +
+              \sum_j \sum_k w_{jk} \log T_{jk}`), so the fit's least-squares solution *is*
+              the best model of its class, with no surrogate gap (a linear lookup of the
+              same texels is what :mod:`brdfactor.factor.refine` corrects for). The GPU
+              filters 8-bit codes of :math:`\log T` (``log8``) and exponentiates.
+
+Stored textures (``eval(..., quantize=)``, the renderer's ``texture_format``):
+
+==========  ==================================================================
+``unorm8``  ``round(255 T)/255``, linear filtering (``rgba8unorm``); ``8`` too
+``log8``    8-bit codes of :math:`\log T` per channel range
+            (:func:`~brdfactor.factor.texture.encode_log8`), filtered as codes and
+            exponentiated: geometric interpolation, uniform relative precision (the
+            8-bit storage of ``"log"`` models, :attr:`FactoredBRDF.storage_8bit`)
+``float16`` half floats, linear filtering (``rgba16float``); ``16`` too
+==========  ==================================================================
 """
 from __future__ import annotations
 
@@ -14,7 +35,29 @@ from ..directions.spherical import half_vector
 from ..errors import InputError
 from .layout import Layout, get_layout, project
 from .maps import get_map
-from .texture import bilinear_weights, quantize_float16, quantize_unorm8
+from .texture import LOG8_FLOOR, bilinear_weights, encode_log8, quantize_float16, quantize_unorm8
+
+#: texture encodings of ``eval(..., quantize=)`` besides None (float)
+ENCODINGS = ("unorm8", "log8", "float16")
+#: how a lookup combines its 4 taps (module docstring)
+INTERPOLATIONS = ("linear", "log")
+#: the 8-bit storage of a model of each interpolation
+STORAGE_8BIT = {"linear": "unorm8", "log": "log8"}
+#: bytes per texture of the log8 decode parameters (lo, span: 3 + 3 float32)
+LOG8_PARAM_BYTES = 24
+
+
+def encoding_name(quantize) -> str | None:
+    """Canonical encoding of a ``quantize`` argument: None (float), "unorm8", "log8" or "float16"."""
+    if quantize in (None, "none", "float32", "float64"):
+        return None
+    if quantize in (8, "8", "unorm8"):
+        return "unorm8"
+    if quantize in (16, "16", "float16"):
+        return "float16"
+    if quantize == "log8":
+        return "log8"
+    raise InputError(f"quantize must be None, 8 / 'unorm8', 'log8' or 16 / 'float16', got {quantize!r}")
 
 
 class FactoredBRDF(BRDFSource):
@@ -33,12 +76,18 @@ class FactoredBRDF(BRDFSource):
         The hemisphere map of each texture (one for all, or one per texture).
     meta : dict
         Provenance and diagnostics (source, λ, solver, errors, times).
+    interpolation : {"linear", "log"}
+        How a lookup combines its bilinear taps (module docstring).
     """
 
     measured = False
 
     def __init__(self, textures, alpha, layout="pqp", maps="parabolic", meta: dict | None = None,
-                 name: str | None = None):
+                 name: str | None = None, interpolation: str = "linear"):
+        if interpolation not in INTERPOLATIONS:
+            from ..errors import unknown_choice
+            raise unknown_choice("interpolation", interpolation, INTERPOLATIONS)
+        self.interpolation = interpolation
         self.layout: Layout = get_layout(layout)
         textures = [np.asarray(t, dtype=np.float64) for t in textures]
         textures = [t[:, :, None].repeat(3, axis=2) if t.ndim == 2 else t for t in textures]
@@ -75,30 +124,56 @@ class FactoredBRDF(BRDFSource):
             out.append((t, idx, w))
         return out
 
-    def _textures(self, quantize):
-        if quantize in (None, "none", "float32", "float64"):
+    def _textures(self, enc):
+        if enc is None:
             return self.textures
-        if quantize in (8, "8", "unorm8"):
+        if enc == "unorm8":
             return [quantize_unorm8(t) for t in self.textures]
-        if quantize in (16, "16", "float16"):
-            return [quantize_float16(t) for t in self.textures]
-        raise InputError(f"quantize must be None, 8 or 16, got {quantize!r}")
+        return [quantize_float16(t) for t in self.textures]
+
+    def log8(self) -> list:
+        """The ``log8`` storage of every texture: ``(codes (H, W, 3) uint8, lo (3,), span (3,))``
+        (:func:`~brdfactor.factor.texture.encode_log8`)."""
+        return [encode_log8(t) for t in self.textures]
 
     def eval(self, wi, wo, *, check: bool = True, quantize=None) -> np.ndarray:
         """Evaluate the product (see :meth:`BRDFSource.eval`).
 
         Parameters
         ----------
-        quantize : None, 8 or 16
-            Evaluate with textures rounded as an 8-bit unorm or a 16-bit float texture
-            would hold them (what the renderer samples).
+        quantize : None, 8 / "unorm8", "log8" or 16 / "float16"
+            Evaluate with the textures as a texture of that encoding holds them and
+            the GPU filters them (module docstring): what the renderer computes.
         """
-        if quantize in (None, "none", "float32", "float64"):
+        enc = encoding_name(quantize)
+        if enc is None:
             return super().eval(wi, wo, check=check)
-        texs = self._textures(quantize)
+        if enc == "log8":
+            logs = [(c.reshape(-1, 3) / 255.0, lo, span) for c, lo, span in self.log8()]
+            return self._eval_above_horizon(lambda a, b: self._log_product(logs, a, b), wi, wo, check)
+        texs = self._textures(enc)
         return self._eval_above_horizon(lambda a, b: self._product(texs, a, b), wi, wo, check)
 
+    def _log_product(self, logs, wi, wo):
+        """α ∏ exp(lo + span · bilinear(u)): geometric lookups of log8 codes u = codes/255
+        (or, with lo = 0 and span = 1, of u = log T: the float ``"log"`` model)."""
+        g = np.broadcast_to(np.log(np.maximum(self.alpha, 1e-300)), (wi.shape[0], 3)).copy()
+        for t, idx, w in self.lookups(wi, wo):
+            u, lo, span = logs[t]
+            g += lo + span * np.einsum("nk,nkc->nc", w, u[idx])
+        return np.exp(g)
+
+    @property
+    def storage_8bit(self) -> str:
+        """The 8-bit texture format of this model: ``log8`` for ``"log"``
+        interpolation, ``unorm8`` for ``"linear"`` (what the evaluation charges and the
+        renderer and export use by default)."""
+        return STORAGE_8BIT[self.interpolation]
+
     def _eval(self, wi, wo):
+        if self.interpolation == "log":
+            logs = [(np.log(np.maximum(t, LOG8_FLOOR)).reshape(-1, 3), 0.0, 1.0) for t in self.textures]
+            return self._log_product(logs, wi, wo)
         return self._product(self.textures, wi, wo)
 
     def _product(self, texs, wi, wo):
@@ -120,9 +195,13 @@ class FactoredBRDF(BRDFSource):
         from .io import save
         return save(self, path, **kw)
 
-    def storage_bytes(self, bits: int = 8) -> int:
-        """Bytes of RGB texture storage at *bits* per channel, plus α (3 float32)."""
-        return self.texel_count * 3 * bits // 8 + 12
+    def storage_bytes(self, bits: int = 8, encoding: str | None = None) -> int:
+        """Bytes of RGB texture storage at *bits* per channel, plus α (3 float32), plus
+        the decode parameters when the encoding is ``log8`` (at 8 bits the default
+        encoding is :attr:`storage_8bit`)."""
+        enc = encoding or (self.storage_8bit if int(bits) == 8 else None)
+        extra = LOG8_PARAM_BYTES * self.layout.n_textures if enc == "log8" else 0
+        return self.texel_count * 3 * int(bits) // 8 + 12 + extra
 
     def info(self) -> dict:
         d = super().info()

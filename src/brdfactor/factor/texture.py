@@ -111,3 +111,50 @@ def quantize_unorm8(texture: np.ndarray) -> np.ndarray:
 def quantize_float16(texture: np.ndarray) -> np.ndarray:
     """Round texel values to IEEE half precision and back (an ``rgba16float`` texture)."""
     return np.asarray(texture, dtype=np.float16).astype(np.float64)
+
+
+#: smallest texel value the log encoding represents (texels are normalised to max 1)
+LOG8_FLOOR = 1e-30
+
+
+def encode_log8(texture: np.ndarray):
+    r"""Logarithmic 8-bit encoding of a positive ``(H, W, C)`` texture.
+
+    Per channel *c*, with :math:`\ell_c = \min \log T_c` and
+    :math:`\sigma_c = \max \log T_c - \ell_c`,
+
+    .. math:: u = \mathrm{round}\!\big(255\,(\log T - \ell_c)/\sigma_c\big),\qquad
+              \hat T = \exp\!\big(\ell_c + \sigma_c\,\tilde u\big)
+
+    where :math:`\tilde u` is the texture's bilinear lookup of :math:`u/255` (an
+    ``rgba8unorm`` texture filtered by the GPU), so the decoded factor is the
+    *geometric* bilinear interpolation of the texels — exactly the model of the
+    homomorphic linear system (:math:`\log f = \sum_j \sum_k w_{jk} \log T_{jk}`,
+    McCool et al. 2001, Sec. 3). The relative quantisation step is uniform,
+    :math:`e^{\sigma/255}`, so texels many decades below the maximum keep their
+    precision (a linear ``unorm8`` texture rounds everything below 1/510 to 0).
+
+    Returns
+    -------
+    codes : (H, W, C) uint8
+    lo, span : (C,) float64
+        :math:`\ell` and :math:`\sigma` (0 for a constant channel).
+    """
+    t = np.asarray(texture, dtype=np.float64)
+    lt = np.log(np.maximum(t, LOG8_FLOOR))
+    flat = lt.reshape(-1, lt.shape[-1])
+    lo = flat.min(axis=0)
+    span = flat.max(axis=0) - lo
+    scale = np.divide(255.0, span, out=np.zeros_like(span), where=span > 0)
+    codes = np.clip(np.round((lt - lo) * scale), 0, 255).astype(np.uint8)
+    return codes, lo, span
+
+
+def quantize_srgb8(texture: np.ndarray) -> np.ndarray:
+    """Round texel values in [0, 1] to an 8-bit sRGB texture and back (what an
+    ``rgba8unorm-srgb`` texture holds; the GPU decodes before filtering, so lookups
+    stay linear): ``decode(round(255 encode(x)) / 255)`` with the sRGB curve (IEC 61966-2-1)."""
+    x = np.clip(texture, 0.0, 1.0)
+    e = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+    c = np.round(e * 255.0) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, np.power((c + 0.055) / 1.055, 2.4))

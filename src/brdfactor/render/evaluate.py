@@ -1,6 +1,6 @@
 """Evaluate a factored BRDF's generated WGSL (or compiled SPIR-V) function on the GPU.
 
-The shader-level twin of ``FactoredBRDF.eval(wi, wo, quantize=8 | 16)``: the exported
+The shader-level twin of ``FactoredBRDF.eval(wi, wo, quantize=texture_format)``: the exported
 ``brdf_factored(l, v)`` runs in a compute shader over arbitrary direction pairs, with
 the textures uploaded exactly as the renderer uploads them
 (:func:`brdfactor.render.renderer.upload_texture_2d`). Used by the tests that prove
@@ -36,7 +36,7 @@ def gpu_eval(brdf, wi, wo, *, texture_format: str = "unorm8", code: str | None =
     Runs ``brdf_factored(l, v)`` of :func:`~brdfactor.render.shaders.standalone_wgsl`
     (or the given WGSL ``code`` defining it with the same bindings) in a compute
     shader, with the textures uploaded as the renderer does. The CPU twin is
-    ``brdf.eval(wi, wo, quantize=8 | 16)``. ``spirv`` instead gives a whole compiled
+    ``brdf.eval(wi, wo, quantize=texture_format)`` (``"log8"``, ``"unorm8"``, ``"float16"``). ``spirv`` instead gives a whole compiled
     compute shader (entry point ``main``) with the same interface: the sampler at
     group 0 binding 0, texture *k* at binding 1 + k, the direction pairs (``vec4``
     l, v interleaved) at group 1 binding 0 and the ``vec4`` results at binding 1.
@@ -53,7 +53,7 @@ def gpu_eval(brdf, wi, wo, *, texture_format: str = "unorm8", code: str | None =
     from .._optional import require
     from ..base.source import check_directions
     from .gpu import get_device
-    from .shaders import standalone_wgsl
+    from .shaders import shader_encoding, standalone_wgsl
 
     wgpu = require("wgpu", "GPU evaluation")
     wi, wo = check_directions(wi, wo)
@@ -62,7 +62,8 @@ def gpu_eval(brdf, wi, wo, *, texture_format: str = "unorm8", code: str | None =
     if spirv is not None:
         module, entry = d.create_shader_module(code=bytes(spirv)), "main"
     else:
-        module, entry = d.create_shader_module(code=(code or standalone_wgsl(brdf)) + _EVAL_MAIN), "brdf_eval_main"
+        module, entry = d.create_shader_module(code=(code or standalone_wgsl(brdf, encoding=shader_encoding(texture_format)))
+                                               + _EVAL_MAIN), "brdf_eval_main"
     pipe = d.create_compute_pipeline(layout="auto", compute={"module": module, "entry_point": entry})
     sampler = d.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="nearest",
                                address_mode_u="clamp-to-edge", address_mode_v="clamp-to-edge")

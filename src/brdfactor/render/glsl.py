@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .shaders import factored_functions, readme_text, wgsl_float, write_textures
+from .shaders import LOG8_COMMENT, ConstantLog8, factored_functions, readme_text, wgsl_float, write_textures
 
 GLSL_COMMON = """\
 // Hemisphere maps and the half/difference frame (brdfactor.factor.maps,
@@ -59,7 +59,7 @@ vec3 brdf_difference_vector(vec3 wi, vec3 h) {
 """
 
 
-def standalone_glsl(brdf) -> str:
+def standalone_glsl(brdf, encoding: str = "linear") -> str:
     """GLSL (no ``#version`` line) declaring the samplers and ``brdf_factored(l, v)``."""
     alpha = ", ".join(wgsl_float(a) for a in brdf.alpha)
     head = (f"// Factored BRDF {brdf.name!r}: layout {brdf.layout.name}, maps "
@@ -67,10 +67,12 @@ def standalone_glsl(brdf) -> str:
             "// f(l, v) = alpha * prod_j T_j(map_j(projection_j(l, v))), McCool, Ang & Ahmad 2001.\n"
             "// l toward the light, v toward the viewer, unit, local frame (x tangent,\n"
             "// y bitangent = cross(normal, tangent), z normal). No cosine factor.\n"
-            "// Samplers: linear min/mag filtering, clamp-to-edge, no mipmaps.\n\n")
+            "// Samplers: linear min/mag filtering, clamp-to-edge, no mipmaps.\n"
+            + (LOG8_COMMENT if encoding == "log8" else "") + "\n")
     decl = "".join(f"layout(binding = {t}) uniform sampler2D brdf_tex{t};  // {name}\n"
                    for t, name in enumerate(brdf.layout.texture_names))
-    body = factored_functions(brdf, lang="glsl", alpha_expr=f"vec3({alpha})")
+    body = factored_functions(brdf, lang="glsl", alpha_expr=f"vec3({alpha})", encoding=encoding,
+                              log_params=ConstantLog8(brdf, "glsl") if encoding == "log8" else None)
     main = ("\n// f in 1/sr, RGB; 0 when l or v is below the horizon.\n"
             "vec3 brdf_factored(vec3 l, vec3 v) {\n"
             "    if (l.z <= 0.0 || v.z <= 0.0) {\n"
@@ -102,19 +104,24 @@ void main() {
 """
 
 
-def example_fragment(brdf) -> str:
+def example_fragment(brdf, encoding: str = "linear") -> str:
     """A complete ``#version 450`` fragment shader using :func:`standalone_glsl`."""
-    return "#version 450\n\n" + standalone_glsl(brdf) + EXAMPLE_MAIN
+    return "#version 450\n\n" + standalone_glsl(brdf, encoding) + EXAMPLE_MAIN
 
 
-def export_glsl(brdf, out_dir, *, formats=("png", "npy")) -> list:
-    """Write ``brdf_factored.glsl``, ``example.frag``, the textures and ``README.md``."""
+def export_glsl(brdf, out_dir, *, formats=("png", "npy"), encoding: str | None = None) -> list:
+    """Write ``brdf_factored.glsl``, ``example.frag``, the textures and ``README.md``
+    (textures and shader in *encoding*: ``"log8"`` or ``"linear"``; default the model's own)."""
+    from .shaders import export_encoding
+
+    encoding = export_encoding(brdf, encoding)
     from .._io import write_text_atomic
 
     out_dir = Path(out_dir)
-    files = write_textures(brdf, out_dir, formats=formats)
-    write_text_atomic(out_dir / "brdf_factored.glsl", standalone_glsl(brdf))
-    write_text_atomic(out_dir / "example.frag", example_fragment(brdf))
-    readme = readme_text(brdf, "glsl", "brdf_factored.glsl", ["example.frag"] + files, first_binding=0)
+    files = write_textures(brdf, out_dir, formats=formats, encoding=encoding)
+    write_text_atomic(out_dir / "brdf_factored.glsl", standalone_glsl(brdf, encoding))
+    write_text_atomic(out_dir / "example.frag", example_fragment(brdf, encoding))
+    readme = readme_text(brdf, "glsl", "brdf_factored.glsl", ["example.frag"] + files, first_binding=0,
+                         encoding=encoding)
     write_text_atomic(out_dir / "README.md", readme)
     return ["brdf_factored.glsl", "example.frag", "README.md"] + files

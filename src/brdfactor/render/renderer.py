@@ -15,9 +15,12 @@ the same interpolated attributes and build the same frame from them (see
 
 The shader of a :class:`~brdfactor.factor.FactoredBRDF` is generated for its layout
 and maps (:mod:`brdfactor.render.shaders`); textures are uploaded as ``rgba8unorm``
-(``texture_format="unorm8"``) or ``rgba16float`` (``"float16"``), and sampled with a
-linear, clamp-to-edge sampler, so ``FactoredBRDF.eval(..., quantize=8 | 16)`` is the
-CPU twin of the GPU lookup. How close the twin is depends on the GPU's filtering
+(``texture_format="unorm8"``), as 8-bit codes of their logarithm (``"log8"``: the
+shader decodes ``exp(lo + span·u)`` after filtering,
+:func:`~brdfactor.factor.texture.encode_log8`) or ``rgba16float`` (``"float16"``) —
+by default each model's own ``FactoredBRDF.storage_8bit`` — and
+sampled with a linear, clamp-to-edge sampler, so ``FactoredBRDF.eval(...,
+quantize=texture_format)`` is the CPU twin of the GPU lookup. How close the twin is depends on the GPU's filtering
 precision: real GPUs weight the 4 taps with 8 fractional bits (error < 1/512 of the
 texel difference); Mesa's lavapipe filters ``rgba8unorm`` in 8-bit fixed point, so each
 lookup's *result* is rounded to 1/255 (``rgba16float`` is filtered in float32 there,
@@ -37,7 +40,11 @@ from ..errors import InputError, unknown_choice
 from .materials import LambertMaterial, TabulatedMaterial
 from .scene import Camera, GBuffer, Light
 
-TEXTURE_FORMATS = {"unorm8": "rgba8unorm", "float16": "rgba16float"}
+#: renderer texture formats of factor textures -> the WebGPU format they upload as
+TEXTURE_FORMATS = {"log8": "rgba8unorm", "unorm8": "rgba8unorm", "float16": "rgba16float"}
+#: None: each factored material in its own 8-bit storage (FactoredBRDF.storage_8bit:
+#: log8 for "log" interpolation, unorm8 for "linear")
+DEFAULT_TEXTURE_FORMAT = None
 HDR_FORMATS = ("rgba16float", "rgba32float")
 OPERATORS = {"reinhard": 0, "clamp": 1}
 GBUFFER_FORMAT = "rgba32float"
@@ -92,8 +99,9 @@ def _check_mesh(mesh):
 
 
 def upload_texture_2d(device, data: np.ndarray, texture_format: str = "unorm8"):
-    """Upload an ``(H, W, 3)`` texture as ``rgba8unorm`` (``round(255·clip(x, 0, 1))``,
-    = :func:`~brdfactor.factor.texture.quantize_unorm8`) or ``rgba16float``
+    """Upload an ``(H, W, 3)`` texture as ``rgba8unorm`` (``unorm8``: ``round(255·clip(x, 0, 1))``,
+    = :func:`~brdfactor.factor.texture.quantize_unorm8`; ``log8``: the codes of
+    :func:`~brdfactor.factor.texture.encode_log8`) or ``rgba16float``
     (= :func:`~brdfactor.factor.texture.quantize_float16`); row 0 is t = 0."""
     import wgpu
 
@@ -101,7 +109,11 @@ def upload_texture_2d(device, data: np.ndarray, texture_format: str = "unorm8"):
         raise unknown_choice("texture format", texture_format, TEXTURE_FORMATS)
     h, w, _ = data.shape
     rgba = np.concatenate([data, np.ones((h, w, 1))], axis=2)
-    if texture_format == "unorm8":
+    if texture_format == "log8":
+        from ..factor.texture import encode_log8
+
+        arr = np.concatenate([encode_log8(data)[0], np.full((h, w, 1), 255, np.uint8)], axis=2)
+    elif texture_format == "unorm8":
         arr = np.round(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8)
     else:
         arr = rgba.astype(np.float16)
@@ -120,8 +132,9 @@ class Renderer:
 
     Parameters
     ----------
-    texture_format : {"unorm8", "float16"}
-        How factor textures are stored on the GPU (default for every material).
+    texture_format : {None, "log8", "unorm8", "float16"}
+        How factor textures are stored on the GPU, for every material; None (default):
+        each material's ``storage_8bit`` (log8 for "log" interpolation, else unorm8).
     hdr_format : {"rgba16float", "rgba32float"}
         The linear radiance target.
     msaa : {1, 4}
@@ -138,13 +151,13 @@ class Renderer:
     materials are cached while the same objects are passed again.
     """
 
-    def __init__(self, *, texture_format: str = "unorm8", hdr_format: str = "rgba16float",
+    def __init__(self, *, texture_format: str | None = DEFAULT_TEXTURE_FORMAT, hdr_format: str = "rgba16float",
                  msaa: int = 1, cull: str = "back", device=None):
         from .._optional import require
         from .gpu import get_device
 
         self.wgpu = require("wgpu", "GPU rendering")
-        if texture_format not in TEXTURE_FORMATS:
+        if texture_format is not None and texture_format not in TEXTURE_FORMATS:
             raise unknown_choice("texture format", texture_format, TEXTURE_FORMATS)
         if hdr_format not in HDR_FORMATS:
             raise unknown_choice("HDR format", hdr_format, HDR_FORMATS)
@@ -263,17 +276,25 @@ class Renderer:
         if hit is not None and hit[0] is material:
             return hit[1]
         from ..factor.model import FactoredBRDF
-        from .shaders import ALPHA_BINDING, material_key
+        from .shaders import ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, log8_constants, material_key, shader_encoding
 
         if not isinstance(material, (FactoredBRDF, LambertMaterial, TabulatedMaterial)):
             raise InputError(f"cannot render a {type(material).__name__}: use a FactoredBRDF, a "
                              f"LambertMaterial, or tabulate the source (render.materials.tabulate)")
         S, d = self.wgpu.ShaderStage, self.device
-        alpha = np.zeros(4, np.float32)
-        alpha[:3] = material.alpha
-        ubuf = d.create_buffer_with_data(data=alpha, usage=self.wgpu.BufferUsage.UNIFORM)
+        encoding = shader_encoding(texture_format) if isinstance(material, FactoredBRDF) else "linear"
+        # BrdfMaterial (shaders.MATERIAL_STRUCT): alpha, view_bias, light_bias, log2_span[7]
+        uni = np.zeros((MATERIAL_UNIFORM_BYTES // 16, 4), np.float32)
+        uni[0, :3] = material.alpha
+        if encoding == "log8":
+            c = log8_constants(material)
+            uni[1, :3], uni[2, :3] = c["view_bias"], c["light_bias"]
+            for t, span2 in enumerate(c["span2"]):
+                uni[3 + t, :3] = span2
+        ubuf = d.create_buffer_with_data(data=uni, usage=self.wgpu.BufferUsage.UNIFORM)
         layout_entries = [{"binding": ALPHA_BINDING, "visibility": S.FRAGMENT, "buffer": {"type": "uniform"}}]
-        entries = [{"binding": ALPHA_BINDING, "resource": {"buffer": ubuf, "offset": 0, "size": 16}}]
+        entries = [{"binding": ALPHA_BINDING,
+                    "resource": {"buffer": ubuf, "offset": 0, "size": MATERIAL_UNIFORM_BYTES}}]
         textures = []
         if isinstance(material, FactoredBRDF):
             sampler = d.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="nearest",
@@ -293,10 +314,11 @@ class Renderer:
                 layout_entries.append({"binding": 1 + k, "visibility": S.FRAGMENT,
                                        "texture": {"sample_type": "float", "view_dimension": dim}})
                 entries.append({"binding": 1 + k, "resource": tex.create_view()})
-        skey = material_key(material) + (("gbuffer",) if material is _GBUFFER_MATERIAL else ())
+        skey = material_key(material, encoding) + (("gbuffer",) if material is _GBUFFER_MATERIAL else ())
         pipe = self._pipelines.get(skey)
         if pipe is None:
-            pipe = self._build_pipelines(material, layout_entries, gbuffer=material is _GBUFFER_MATERIAL)
+            pipe = self._build_pipelines(material, layout_entries, gbuffer=material is _GBUFFER_MATERIAL,
+                                         encoding=encoding)
             self._pipelines[skey] = pipe
         group = d.create_bind_group(layout=pipe["group1_layout"], entries=entries)
         gm = {"pipe": pipe, "group1": group, "keep": (ubuf, textures)}
@@ -305,11 +327,11 @@ class Renderer:
         self._materials[key] = (material, gm)
         return gm
 
-    def _build_pipelines(self, material, layout_entries, *, gbuffer: bool = False):
+    def _build_pipelines(self, material, layout_entries, *, gbuffer: bool = False, encoding: str = "linear"):
         from .shaders import scene_wgsl
 
         d = self.device
-        module = d.create_shader_module(code=scene_wgsl(material))
+        module = d.create_shader_module(code=scene_wgsl(material, encoding))
         group1_layout = d.create_bind_group_layout(entries=layout_entries)
         shade_layout = d.create_pipeline_layout(bind_group_layouts=[self._group0_layout, group1_layout])
         gbuf_layout = d.create_pipeline_layout(bind_group_layouts=[self._group0_layout])
@@ -381,7 +403,7 @@ class Renderer:
         ``target_view`` optionally replaces the display target (it must be ``rgba8unorm``
         of the camera's size; used by the viewer).
         """
-        tf = texture_format or self.texture_format
+        tf = texture_format or self.texture_format or getattr(material, "storage_8bit", "unorm8")
         if tf not in TEXTURE_FORMATS:
             raise unknown_choice("texture format", tf, TEXTURE_FORMATS)
         t = self._ensure_targets(int(camera.width), int(camera.height))
@@ -433,7 +455,7 @@ class Renderer:
         exposure : float
             Multiplier applied before the tone map.
         operator : {"reinhard", "clamp"}
-        texture_format : {"unorm8", "float16"}, optional
+        texture_format : {"log8", "unorm8", "float16"}, optional
             Overrides the renderer's default for this material.
         """
         cb = self.encode(mesh, material, camera, lights, exposure=exposure, operator=operator,
@@ -454,7 +476,7 @@ class Renderer:
         """
         t = self._ensure_targets(int(camera.width), int(camera.height), gbuffer=True)
         gm = self._mesh(mesh)
-        gmat = self._material(_GBUFFER_MATERIAL, self.texture_format)
+        gmat = self._material(_GBUFFER_MATERIAL, "unorm8")
         group0 = self._group0(camera, [], 1.0, "reinhard")
         v = t["views"]
         clear = {"load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}

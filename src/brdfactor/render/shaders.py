@@ -22,12 +22,21 @@ from __future__ import annotations
 from functools import lru_cache
 from importlib import resources
 
-from ..errors import InputError
+from ..errors import InputError, unknown_choice
 
 #: binding of the material uniform (α) inside the material's bind group
 ALPHA_BINDING = 8
 #: most textures a layout may have (bindings 1..7)
 MAX_TEXTURES = 7
+#: the material uniform of factored materials: α and the log8 decode parameters of
+#: each texture (unused by linear encodings); :data:`MATERIAL_UNIFORM_BYTES` long
+MATERIAL_STRUCT = f"""struct BrdfMaterial {{
+    alpha: vec4<f32>,
+    view_bias: vec4<f32>,
+    light_bias: vec4<f32>,
+    log2_span: array<vec4<f32>, {MAX_TEXTURES}>,
+}};"""
+MATERIAL_UNIFORM_BYTES = 16 * (3 + MAX_TEXTURES)
 #: WGSL expression of each projection inside brdf_light / brdf_view
 PROJECTION_EXPR = {"wi": "l", "wo": "v", "h": "h", "d": "d"}
 
@@ -70,7 +79,7 @@ def factor_plan(brdf):
     return {"view": view, "light": light, "need_d": "d" in projs, "need_h": bool(projs & {"h", "d"})}
 
 
-def _lookup(lang: str, t: int, map_name: str, shrink: float, proj: str) -> str:
+def _sample(lang: str, t: int, map_name: str, shrink: float, proj: str) -> str:
     w = PROJECTION_EXPR[proj]
     st = f"brdf_map_{map_name}({w}, {wgsl_float(shrink)})"
     if lang == "wgsl":
@@ -78,8 +87,61 @@ def _lookup(lang: str, t: int, map_name: str, shrink: float, proj: str) -> str:
     return f"textureLod(brdf_tex{t}, {st}, 0.0).rgb"
 
 
-def factored_functions(brdf, *, lang: str = "wgsl", alpha_expr: str = "brdf_material.alpha.rgb") -> str:
-    """``brdf_view(v)`` and ``brdf_light(l, v)`` of a factored BRDF in WGSL or GLSL."""
+def log8_constants(brdf) -> dict:
+    """The log8 decode constants of *brdf* in base 2, folded per shader function:
+    ``view_bias``/``light_bias`` (3,) = :math:`\\log_2 e \\sum lo_t` over the factors
+    read in ``brdf_view``/``brdf_light``; ``span2`` list of (3,) = :math:`\\log_2 e\\, span_t`
+    per texture. Then ``brdf_view = α exp2(view_bias + Σ span2_t u_t)`` and likewise
+    ``brdf_light`` — :func:`brdfactor.factor.texture.encode_log8` with one ``exp2`` per function."""
+    import numpy as np
+
+    log2e = 1.0 / np.log(2.0)
+    logs = brdf.log8()
+    plan = factor_plan(brdf)
+    bias = {k: log2e * sum((logs[it[0]][1] for it in plan[k]), np.zeros(3)) for k in ("view", "light")}
+    return {"view_bias": bias["view"], "light_bias": bias["light"],
+            "span2": [log2e * span for _, _, span in logs]}
+
+
+class UniformLog8:
+    """log8 constants read from the renderer's material uniform (:data:`MATERIAL_STRUCT`)."""
+
+    def bias(self, kind: str) -> str:
+        return f"brdf_material.{kind}_bias.rgb"
+
+    def span(self, t: int) -> str:
+        return f"brdf_material.log2_span[{t}].rgb"
+
+
+class ConstantLog8:
+    """log8 constants baked into the shader text (exported shaders)."""
+
+    def __init__(self, brdf, lang: str = "wgsl"):
+        self.c = log8_constants(brdf)
+        self.v3 = "vec3<f32>" if lang == "wgsl" else "vec3"
+
+    def _vec(self, x) -> str:
+        return f"{self.v3}({', '.join(wgsl_float(v) for v in x)})"
+
+    def bias(self, kind: str) -> str:
+        return self._vec(self.c[f"{kind}_bias"])
+
+    def span(self, t: int) -> str:
+        return self._vec(self.c["span2"][t])
+
+
+def factored_functions(brdf, *, lang: str = "wgsl", alpha_expr: str = "brdf_material.alpha.rgb",
+                       encoding: str = "linear", log_params=None) -> str:
+    """``brdf_view(v)`` and ``brdf_light(l, v)`` of a factored BRDF in WGSL or GLSL.
+
+    ``encoding="linear"`` (``unorm8``, ``float16``): the product of the filtered texels.
+    ``encoding="log8"``: each lookup filters the 8-bit codes *u*; a function returns
+    ``exp2(bias + Σ span2_t u_t)`` (:func:`log8_constants`); ``log_params`` gives the
+    expressions of the constants (default :class:`UniformLog8`, the material uniform).
+    """
+    log_params = log_params or UniformLog8()
+    if encoding not in ("linear", "log8"):
+        raise unknown_choice("shader encoding", encoding, ["linear", "log8"])
     plan = factor_plan(brdf)
     if lang == "wgsl":
         v3, sig_v, sig_l, decl = "vec3<f32>", "fn brdf_view(v: vec3<f32>) -> vec3<f32>", \
@@ -87,16 +149,22 @@ def factored_functions(brdf, *, lang: str = "wgsl", alpha_expr: str = "brdf_mate
     else:
         v3, sig_v, sig_l, decl = "vec3", "vec3 brdf_view(vec3 v)", "vec3 brdf_light(vec3 l, vec3 v)", "vec3"
     let = "let " if lang == "wgsl" else f"{v3} "
-    out = [sig_v + " {", f"    {decl} f = {alpha_expr};"]
-    out += [f"    f = f * {_lookup(lang, *it)};" for it in plan["view"]]
-    out += ["    return f;", "}", "", sig_l + " {"]
+
+    def body(kind, scale):
+        items = plan[kind]
+        if encoding == "linear":
+            return ([f"    {decl} f = {scale or f'{v3}(1.0)'};"]
+                    + [f"    f = f * {_sample(lang, *it)};" for it in items] + ["    return f;"])
+        out = [f"    {decl} g = {log_params.bias(kind)};"]
+        out += [f"    g = g + {log_params.span(it[0])} * {_sample(lang, *it)};" for it in items]
+        return out + [f"    return {scale} * exp2(g);" if scale else "    return exp2(g);"]
+
+    out = [sig_v + " {"] + body("view", alpha_expr) + ["}", "", sig_l + " {"]
     if plan["need_h"]:
         out.append(f"    {let}h = normalize(l + v);")
     if plan["need_d"]:
         out.append(f"    {let}d = brdf_difference_vector(l, h);")
-    out.append(f"    {decl} f = {v3}(1.0);")
-    out += [f"    f = f * {_lookup(lang, *it)};" for it in plan["light"]]
-    out += ["    return f;", "}"]
+    out += body("light", None) + ["}"]
     return "\n".join(out) + "\n"
 
 
@@ -107,12 +175,17 @@ def factored_bindings_wgsl(brdf, *, group: int = 1, alpha_uniform: bool = True) 
         name = brdf.layout.texture_names[t]
         lines.append(f"@group({group}) @binding({1 + t}) var brdf_tex{t}: texture_2d<f32>;  // {name}")
     if alpha_uniform:
-        lines = ["struct BrdfMaterial {", "    alpha: vec4<f32>,", "};", ""] + lines
+        lines = MATERIAL_STRUCT.splitlines() + [""] + lines
         lines.append(f"@group({group}) @binding({ALPHA_BINDING}) var<uniform> brdf_material: BrdfMaterial;")
     return "\n".join(lines) + "\n"
 
 
-def material_wgsl(material) -> str:
+def shader_encoding(texture_format: str) -> str:
+    """The shader's texel arithmetic for a renderer texture format."""
+    return "log8" if texture_format == "log8" else "linear"
+
+
+def material_wgsl(material, encoding: str = "linear") -> str:
     """WGSL defining ``brdf_view``/``brdf_light`` (and bindings) for a renderer material."""
     from .materials import LambertMaterial, TabulatedMaterial
 
@@ -120,16 +193,16 @@ def material_wgsl(material) -> str:
         return source("lambert")
     if isinstance(material, TabulatedMaterial):
         return source("tabulated")
-    return factored_bindings_wgsl(material) + "\n" + factored_functions(material)
+    return factored_bindings_wgsl(material) + "\n" + factored_functions(material, encoding=encoding)
 
 
-def scene_wgsl(material) -> str:
+def scene_wgsl(material, encoding: str = "linear") -> str:
     """The whole shader module (vertex, shading, G-buffer) for *material*."""
-    brdf = source("brdf_common") + "\n" + material_wgsl(material)
+    brdf = source("brdf_common") + "\n" + material_wgsl(material, encoding)
     return source("scene").replace("{{BRDF}}", brdf)
 
 
-def material_key(material) -> tuple:
+def material_key(material, encoding: str = "linear") -> tuple:
     """Materials with equal keys share a shader (and pipeline)."""
     from .materials import LambertMaterial, TabulatedMaterial
 
@@ -137,20 +210,23 @@ def material_key(material) -> tuple:
         return ("lambert",)
     if isinstance(material, TabulatedMaterial):
         return ("tabulated",)
-    return ("factored", material.layout.factors, tuple((m.map_name, m.shrink) for m in material.maps))
+    return ("factored", encoding, material.layout.factors, tuple((m.map_name, m.shrink) for m in material.maps))
 
 
-def standalone_wgsl(brdf, *, group: int = 0) -> str:
+def standalone_wgsl(brdf, *, group: int = 0, encoding: str = "linear") -> str:
     """A drop-in WGSL file: bindings, helpers, and ``brdf_factored(l, v) -> vec3<f32>``
-    with α baked in as a constant (written by :func:`export_wgsl`)."""
+    with α (and, for ``encoding="log8"``, the decode parameters) baked in as constants
+    (written by :func:`export_wgsl`)."""
     alpha = ", ".join(wgsl_float(a) for a in brdf.alpha)
     head = (f"// Factored BRDF {brdf.name!r}: layout {brdf.layout.name}, maps "
             f"{', '.join(m.spec() for m in brdf.maps)}\n"
             "// f(l, v) = alpha * prod_j T_j(map_j(projection_j(l, v))), McCool, Ang & Ahmad 2001.\n"
             "// l toward the light, v toward the viewer, unit, in the local frame\n"
             "// (x tangent, y bitangent = cross(normal, tangent), z normal). No cosine factor.\n"
-            "// Sampler: linear min/mag filtering, clamp-to-edge; textures without mipmaps.\n\n")
-    body = factored_functions(brdf, alpha_expr=f"vec3<f32>({alpha})")
+            "// Sampler: linear min/mag filtering, clamp-to-edge; textures without mipmaps.\n"
+            + (LOG8_COMMENT if encoding == "log8" else "") + "\n")
+    body = factored_functions(brdf, alpha_expr=f"vec3<f32>({alpha})", encoding=encoding,
+                              log_params=ConstantLog8(brdf, "wgsl") if encoding == "log8" else None)
     main = ("\n// f in 1/sr, RGB; 0 when l or v is below the horizon (l.z <= 0 or v.z <= 0).\n"
             "fn brdf_factored(l: vec3<f32>, v: vec3<f32>) -> vec3<f32> {\n"
             "    if (l.z <= 0.0 || v.z <= 0.0) {\n"
@@ -162,9 +238,15 @@ def standalone_wgsl(brdf, *, group: int = 0) -> str:
         source("brdf_common") + "\n" + body + main
 
 
-def write_textures(brdf, out_dir, *, formats=("png", "npy")) -> list:
-    """Write each texture of *brdf* as ``tex<k>_<name>.png`` (8-bit RGB, the values an
-    ``rgba8unorm`` texture holds) and/or ``.npy`` (float32, for ``rgba16float``).
+#: the comment on log8 textures at the top of an exported shader
+LOG8_COMMENT = ("// Textures: log8 — 8-bit codes u of log(texel), upload as rgba8unorm (NOT sRGB);\n"
+                "// the lookup decodes exp(lo + span * u) after filtering (constants below).\n")
+
+
+def write_textures(brdf, out_dir, *, formats=("png", "npy"), encoding: str = "linear") -> list:
+    """Write each texture of *brdf* as ``tex<k>_<name>.png`` (8-bit RGB: the values an
+    ``rgba8unorm`` texture holds; for ``encoding="log8"`` the log codes, plus
+    ``log8_params.json``) and/or ``.npy`` (float32, for ``rgba16float``; linear only).
     Returns the file names written."""
     from pathlib import Path
 
@@ -174,12 +256,25 @@ def write_textures(brdf, out_dir, *, formats=("png", "npy")) -> list:
 
     out_dir = Path(out_dir)
     names = []
+    if encoding == "log8":
+        import json
+
+        from .._io import write_text_atomic
+
+        logs = brdf.log8()
+        formats = ("png",)
+        params = {f"tex{k}_{brdf.layout.texture_names[k]}": {"lo": lo.tolist(), "span": span.tolist()}
+                  for k, (_, lo, span) in enumerate(logs)}
+        write_text_atomic(out_dir / "log8_params.json", json.dumps(
+            {"decode": "texel = exp(lo + span * u), u = filtered code in [0, 1]", "textures": params}, indent=1))
+        names.append("log8_params.json")
     for k, tex in enumerate(brdf.textures):
         stem = f"tex{k}_{brdf.layout.texture_names[k]}"
         if "png" in formats:
             from PIL import Image
 
-            img = Image.fromarray(np.round(np.clip(tex, 0.0, 1.0) * 255.0).astype(np.uint8), "RGB")
+            codes = logs[k][0] if encoding == "log8" else np.round(np.clip(tex, 0.0, 1.0) * 255.0).astype(np.uint8)
+            img = Image.fromarray(codes, "RGB")
             with atomic_path(out_dir / f"{stem}.png") as tmp:
                 img.save(tmp, format="PNG")
             names.append(f"{stem}.png")
@@ -201,7 +296,8 @@ def describe_textures(brdf, first_binding: int = 1) -> str:
     return "\n".join(rows)
 
 
-def readme_text(brdf, lang: str, shader_file: str, files: list, first_binding: int = 1) -> str:
+def readme_text(brdf, lang: str, shader_file: str, files: list, first_binding: int = 1,
+                encoding: str = "linear") -> str:
     """The README of an exported shader folder."""
     alpha = ", ".join(f"{a:.9g}" for a in brdf.alpha)
     if lang == "wgsl":
@@ -227,9 +323,7 @@ alpha = ({alpha}) 1/sr, baked into `{shader_file}`.
 
 {chr(10).join(f'- `{f}`' for f in [shader_file] + files)}
 
-PNG files hold the 8-bit texels (upload as `rgba8unorm`, *not* an sRGB format: the
-values are linear). `.npy` files hold the float32 texels (upload as `rgba16float` for
-more precision). Row 0 of each image is texture row 0 (t = 0); s runs along columns.
+{_texture_note(encoding)} Row 0 of each image is texture row 0 (t = 0); s runs along columns.
 
 ## Bindings
 
@@ -260,14 +354,39 @@ distance for point lights). It returns 0 when `l` or `v` is below the horizon.
 """
 
 
-def export_wgsl(brdf, out_dir, *, formats=("png", "npy")) -> list:
-    """Write ``brdf_factored.wgsl``, the textures and ``README.md`` into *out_dir*."""
+def _texture_note(encoding: str) -> str:
+    if encoding == "log8":
+        return ("Encoding **log8**: each PNG holds 8-bit codes u of the logarithm of the texels, "
+                "per channel over its own range (`log8_params.json`: lo, span). Upload as "
+                "`rgba8unorm` (*not* an sRGB format). The shader filters the codes and decodes "
+                "exp(lo + span * u): geometric interpolation, the model the homomorphic fit solves, "
+                "with the same relative precision at every level (a linear 8-bit texture rounds "
+                "texels below 1/510 of its maximum to 0). The constants are baked into the shader.")
+    return ("Encoding **linear**: PNG files hold the 8-bit texels (upload as `rgba8unorm`, *not* an "
+            "sRGB format: the values are linear). `.npy` files hold the float32 texels (upload as "
+            "`rgba16float` for more precision).")
+
+
+def export_encoding(brdf, encoding: str | None = None) -> str:
+    """The export encoding: *encoding*, or the model's own (log8 for ``"log"`` interpolation)."""
+    enc = encoding or ("log8" if brdf.storage_8bit == "log8" else "linear")
+    if enc not in ("log8", "linear"):
+        raise unknown_choice("export encoding", enc, ["log8", "linear"])
+    return enc
+
+
+def export_wgsl(brdf, out_dir, *, formats=("png", "npy"), encoding: str | None = None) -> list:
+    """Write ``brdf_factored.wgsl``, the textures and ``README.md`` into *out_dir*
+    (textures and shader in *encoding*: ``"log8"`` or ``"linear"``; default the model's own,
+    :func:`export_encoding`)."""
+    encoding = export_encoding(brdf, encoding)
     from pathlib import Path
 
     from .._io import write_text_atomic
 
     out_dir = Path(out_dir)
-    files = write_textures(brdf, out_dir, formats=formats)
-    write_text_atomic(out_dir / "brdf_factored.wgsl", standalone_wgsl(brdf))
-    write_text_atomic(out_dir / "README.md", readme_text(brdf, "wgsl", "brdf_factored.wgsl", files))
+    files = write_textures(brdf, out_dir, formats=formats, encoding=encoding)
+    write_text_atomic(out_dir / "brdf_factored.wgsl", standalone_wgsl(brdf, encoding=encoding))
+    write_text_atomic(out_dir / "README.md", readme_text(brdf, "wgsl", "brdf_factored.wgsl", files,
+                                                         encoding=encoding))
     return ["brdf_factored.wgsl", "README.md"] + files

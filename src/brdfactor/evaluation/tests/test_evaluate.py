@@ -39,15 +39,17 @@ def test_evaluate_analytic_finite_and_self_exact():
     r = evaluate("ggx-aniso", fac, validation=4000, image_size=32)
     for k in ("rel_rms", "log_rmse", "cos_rmse", "max_rel", "rel_rms_float", "psnr_sphere", "flip_sphere"):
         assert math.isfinite(r[k]), k
-    assert r["validation"]["unorm8"]["count"] > 0.99 * 3 * 4000  # GGX is > 0 above the horizon
+    assert r["validation"]["8bit"]["count"] > 0.99 * 3 * 4000  # GGX is > 0 above the horizon
+    # the paper's model: linear lookups of unorm8 texels, plus alpha
     assert r["storage_bytes"] == fac.storage_bytes(8) == 3 * TEXEL_BUDGET + 12
+    assert fac.interpolation == "linear" and r["validation"]["encoding"] == "unorm8"
     assert r["fit_time_s"] == fac.meta["fit_time_s"]
     # an approximation evaluated against itself: zero float error, identical images
     s = evaluate(fac, fac, validation=2000, image_size=24)
     assert s["rel_rms_float"] == 0 and s["max_rel_float"] == 0
     assert s["rel_rms"] > 0  # 8-bit textures differ from the float model
     # images: the 8-bit model as the reference source gives identical images (PSNR inf, FLIP 0)
-    im = image_metrics(_Stored(fac, 8), fac, ("sphere",), 24)["sphere"]
+    im = image_metrics(_Stored(fac, fac.storage_8bit), fac, ("sphere",), 24)["sphere"]
     assert np.isinf(im["psnr"]) and im["flip"] == 0
 
 

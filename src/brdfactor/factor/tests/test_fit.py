@@ -21,9 +21,18 @@ def test_planted_log_model_is_recovered():
     """Data exactly in the surrogate's model class: the fit recovers the planted
     textures, so its product (as rendered) equals the planted one."""
     truth = planted(8)
-    fac = fit(LogModel(truth), resolution=8, samples=30_000, lam=1e-7, **FAST)
+    data = LogModel(truth)
+    fac = fit(data, resolution=8, samples=30_000, lam=1e-7, **FAST)
     wi, wo = sample_pairs(20_000, seed=11)
-    assert rel_rms(fac.eval(wi, wo), truth.eval(wi, wo)) <= TOL["planted_fit"]
+    assert fac.interpolation == "log"  # the default: the model the linear system solves
+    assert rel_rms(fac.eval(wi, wo), data.eval(wi, wo)) <= TOL["planted_fit"]
+    # FactoredBRDF's log interpolation and the system's own rows agree (two code paths)
+    geo = FactoredBRDF(truth.textures, truth.alpha, truth.layout, truth.maps, interpolation="log")
+    np.testing.assert_allclose(geo.eval(wi, wo), data.eval(wi, wo), rtol=1e-12)
+    # and its log8 storage is within the code step of it
+    spans = [span for _, _, span in fac.log8()]
+    err = np.abs(np.log(fac.eval(wi, wo, quantize="log8") / fac.eval(wi, wo)))
+    assert err.max() <= (2 * spans[0] + spans[1]).max() / 510 + 1e-9
     # the textures themselves, up to the gauge (one scale per texture and channel),
     # on inner texels (those lookups reach)
     for t_fit, t_true in zip(fac.textures, truth.textures):
@@ -37,8 +46,11 @@ def test_planted_product_recovered_with_gauss_newton():
     log-linear surrogate alone is biased; Gauss–Newton refinement removes it."""
     truth = planted(8, seed=3)
     wi, wo = sample_pairs(20_000, seed=12)
-    plain = fit(truth, resolution=8, samples=30_000, lam=1e-7, **FAST)
+    plain = fit(truth, resolution=8, samples=30_000, lam=1e-7, interpolation="linear", **FAST)
     refined = fit(truth, resolution=8, samples=30_000, lam=1e-7, refine=3, **FAST)
+    assert refined.interpolation == "linear"
+    with pytest.raises(FitError, match="refine"):
+        fit(truth, resolution=8, samples=3000, refine=1, interpolation="log", **FAST)
     e_plain = rel_rms(plain.eval(wi, wo), truth.eval(wi, wo))
     e_ref = rel_rms(refined.eval(wi, wo), truth.eval(wi, wo))
     assert e_ref <= TOL["planted_fit"]
@@ -219,7 +231,7 @@ def test_meta_records_the_fit():
     m = fac.meta
     assert m["resolutions"] == [[8, 8], [6, 6]] and m["samples"] == 3000 and m["solver"] == "fast"
     for key in ("fit", "validation"):
-        for q in ("float", "unorm8"):
+        for q in ("float", "8bit"):
             assert set(m["errors"][key][q]) >= {"rel_rms", "log_rmse", "cos_rmse", "max_rel"}
     assert m["solve"]["converged"] == [True, True, True]
     assert "solve_s" in m["times"]

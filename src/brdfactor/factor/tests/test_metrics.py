@@ -43,7 +43,7 @@ def test_quantised_evaluation_is_reported():
     fac = planted(8)
     wi, wo = sample_pairs(2000, seed=1)
     e = evaluate(fac, wi, wo, fac.eval(wi, wo))
-    assert e["float"]["rel_rms"] < 1e-14 and 1e-4 < e["unorm8"]["rel_rms"] < 2e-2
+    assert e["float"]["rel_rms"] < 1e-14 and 1e-4 < e["8bit"]["rel_rms"] < 2e-2
 
 
 def test_laplacian_rows_sum_to_zero_and_kill_linear_interior():

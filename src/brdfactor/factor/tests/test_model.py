@@ -54,3 +54,42 @@ def test_bad_construction():
         FactoredBRDF([np.ones((4, 4, 3))] * 2, 1.0, "pxq")
     with pytest.raises(InputError, match="non-finite"):
         FactoredBRDF([np.full((4, 4, 3), np.nan), np.ones((4, 4, 3))], 1.0)
+
+
+def test_log8_lookups_are_geometric_interpolation_the_linear_system_models():
+    """With log8 textures each lookup is exp(bilinear(log T)) (McCool et al.'s log-space
+    system): factors that are exponentials of linear functions of (s, t) are then
+    reproduced everywhere inside the texel centres, to the code step, across decades
+    of dynamic range — where the linear lookup is off by far more."""
+    res = 16
+    j, i = np.mgrid[0:res, 0:res]
+    s_c, t_c = (i + 0.5) / res, (j + 0.5) / res
+    p = np.exp(-6.0 * (s_c + t_c))[..., None] * np.array([1.0, 0.9, 0.8])
+    q = np.exp(-9.0 * s_c + 2.0 * t_c - 2.0)[..., None] * np.ones(3)
+    fac = FactoredBRDF([p, q], [2.0, 1.0, 0.5], "pqp", "orthographic:shrink=1", interpolation="log")
+    linear = FactoredBRDF([p, q], [2.0, 1.0, 0.5], "pqp", "orthographic:shrink=1")
+    wi, wo = sample_pairs(4000, seed=8)
+    m = fac.maps[0]
+    h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
+    st = [m.forward(w) for w in (wi, h, wo)]
+    inside = np.all([(x > 0.5 / res) & (x < 1 - 0.5 / res) for x in np.hstack(st).T], axis=0)
+
+    def exact(x, k):
+        return np.exp(-6.0 * (x[:, 0] + x[:, 1])) if k == 0 else np.exp(-9.0 * x[:, 0] + 2.0 * x[:, 1] - 2.0)
+    truth = (exact(st[0], 0) * exact(st[1], 1) * exact(st[2], 0))[:, None] * \
+        np.array([2.0, 1.0, 0.5]) * np.array([1.0, 0.9, 0.8]) ** 2
+    rel = np.abs(np.log(fac.eval(wi, wo, quantize="log8")[inside] / truth[inside]))
+    spans = [span for _, _, span in fac.log8()]
+    assert rel.max() <= (2 * spans[0] + spans[1]).max() / 510 + 1e-9
+    exact = np.abs(np.log(fac.eval(wi, wo)[inside] / truth[inside]))  # float log model: exact
+    assert exact.max() < 1e-10
+    lin = np.abs(np.log(linear.eval(wi, wo)[inside] / truth[inside]))
+    assert np.median(lin) > 5 * np.median(rel)
+    assert fac.storage_8bit == "log8" and linear.storage_8bit == "unorm8"
+    assert fac.storage_bytes(8) == fac.storage_bytes(8, "unorm8") + 2 * 24 == linear.storage_bytes(8) + 48
+
+
+def test_unknown_quantisation_lists_the_choices():
+    fac = FactoredBRDF([smooth_texture(8, 0), smooth_texture(8, 1)], 1.0)
+    with pytest.raises(InputError, match="log8"):
+        fac.eval(np.array([[0, 0, 1.0]]), np.array([[0, 0, 1.0]]), quantize="srgb")

@@ -2,7 +2,7 @@
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from brdfactor.factor.texture import bilinear_weights, quantize_unorm8, sample_texture
+from brdfactor.factor.texture import bilinear_weights, encode_log8, quantize_srgb8, quantize_unorm8, sample_texture
 
 
 def test_texel_centres_return_texels():
@@ -42,3 +42,26 @@ def test_reproduces_affine_functions_inside():
 def test_unorm8_quantisation():
     x = np.array([0.0, 1 / 255, 0.5, 1.0, 1.3, -0.2])
     np.testing.assert_allclose(quantize_unorm8(x) * 255, [0, 1, 128, 255, 255, 0])
+
+
+def test_log8_has_uniform_relative_precision_over_any_range():
+    """Every texel decodes to within half a code step of its logarithm, whatever the
+    dynamic range (a linear unorm8 texture would zero everything below 1/510)."""
+    rng = np.random.default_rng(4)
+    tex = np.exp(rng.uniform(-25.0, 0.0, (8, 8, 3)))  # eleven decades
+    tex[0, 0, 1] = 0.0  # zero: floored, still decodable
+    tex[:, :, 2] = 0.3  # a constant channel is exact
+    codes, lo, span = encode_log8(tex)
+    assert codes.dtype == np.uint8 and codes.min() == 0 and codes[..., 0].max() == 255
+    dec = np.exp(lo + span * codes / 255.0)
+    ok = tex > 0
+    assert np.all(np.abs(np.log(dec[ok] / tex[ok])) <= (span / 510 + 1e-12)[np.nonzero(ok)[2]])
+    assert span[2] == 0 and np.allclose(dec[..., 2], 0.3)
+    assert np.count_nonzero(quantize_unorm8(tex[..., 0]) == 0) > 30  # what log8 avoids
+
+
+def test_srgb8_quantisation_is_monotone_and_keeps_small_values():
+    x = np.geomspace(1e-4, 1.0, 2000)
+    q = quantize_srgb8(x)
+    assert np.all(np.diff(q) >= 0) and q[-1] == 1.0 and quantize_srgb8(np.array([0.0]))[0] == 0.0
+    assert np.all(q[x > 2e-3] > 0) and np.max(np.abs(q - x)[x > 0.01] / x[x > 0.01]) < 0.05

@@ -18,19 +18,39 @@ from .test_gpu_shader import product_bound
 GLSLANG = shutil.which("glslangValidator") or "/usr/bin/glslangValidator"
 
 
-def material(layout="pqpd", maps=("parabolic", "concentric", "orthographic")):
+def material(layout="pqpd", maps=("parabolic", "concentric", "orthographic"), interpolation="linear"):
     from brdfactor.factor import get_layout
 
     n = get_layout(layout).n_textures
     return FactoredBRDF([smooth_texture(12 + 4 * k, 20 + k) for k in range(n)], [2.5, 1.5, 0.75],
-                        layout, list(maps[:n]), name="planted")
+                        layout, list(maps[:n]), name="planted", interpolation=interpolation)
+
+
+def test_wgsl_export_writes_log8_codes_and_their_parameters(tmp_path):
+    import json
+
+    from brdfactor.render.shaders import export_wgsl
+
+    fac = material()
+    files = export_wgsl(fac, tmp_path, encoding="log8")
+    params = json.loads((tmp_path / "log8_params.json").read_text())["textures"]
+    for k, (codes, lo, span) in enumerate(fac.log8()):
+        name = f"tex{k}_{fac.layout.texture_names[k]}"
+        assert f"{name}.png" in files and not (tmp_path / f"{name}.npy").exists()
+        np.testing.assert_array_equal(np.asarray(Image.open(tmp_path / f"{name}.png")), codes)
+        np.testing.assert_allclose(params[name]["lo"], lo)
+        # decoding the codes gives the texels to within half a code step (relative)
+        dec = np.exp(np.asarray(params[name]["lo"]) + np.asarray(params[name]["span"]) * codes / 255.0)
+        assert np.all(np.abs(np.log(dec / fac.textures[k])) <= span / 510 + 1e-12)
+    assert "log8" in (tmp_path / "README.md").read_text()
+    assert "exp2(g)" in (tmp_path / "brdf_factored.wgsl").read_text()
 
 
 def test_wgsl_export_writes_files_and_textures(tmp_path):
     from brdfactor.render.shaders import export_wgsl
 
     fac = material()
-    files = export_wgsl(fac, tmp_path)
+    files = export_wgsl(fac, tmp_path, encoding="linear")
     for f in files:
         assert (tmp_path / f).is_file()
     readme = (tmp_path / "README.md").read_text()
@@ -54,9 +74,10 @@ def test_exported_wgsl_compiles_and_is_the_model(tmp_path, layout):
     from brdfactor.render.evaluate import gpu_eval
     from brdfactor.render.shaders import export_wgsl
 
-    fac = material(layout)
-    export_wgsl(fac, tmp_path)
+    fac = material(layout, interpolation="log")
+    export_wgsl(fac, tmp_path)  # a log model exports log8 by default
     code = (tmp_path / "brdf_factored.wgsl").read_text()
+    assert "exp2(g)" in code
     dev = get_device()
     # a render pipeline using the function, as an engine would
     module = dev.create_shader_module(code=code + """
@@ -73,9 +94,9 @@ def test_exported_wgsl_compiles_and_is_the_model(tmp_path, layout):
                                          "targets": [{"format": "rgba16float"}]})
     # and evaluated in a compute shader: the model, to the lookup tolerance
     wi, wo = sample_pairs(2000, seed=9)
-    f = gpu_eval(fac, wi, wo, texture_format="unorm8", code=code)
-    err = np.abs(f - fac.eval(wi, wo, quantize=8))
-    assert np.all(err <= product_bound(fac, wi, wo, 8, TOL["gpu_lookup_unorm8"]))
+    f = gpu_eval(fac, wi, wo, texture_format="log8", code=code)
+    err = np.abs(f - fac.eval(wi, wo, quantize="log8"))
+    assert np.all(err <= product_bound(fac, wi, wo, "log8", TOL["gpu_lookup_log8"]))
 
 
 def _validate(path, *extra):
@@ -89,7 +110,7 @@ def test_glsl_export_passes_glslang(tmp_path, layout):
     from brdfactor.render.glsl import export_glsl
 
     fac = material(layout)
-    files = export_glsl(fac, tmp_path)
+    files = export_glsl(fac, tmp_path, encoding="log8" if layout in ("pqp", "hd") else "linear")
     assert "brdf_factored.glsl" in files and "example.frag" in files
     frag = tmp_path / "example.frag"
     for flags in ((), ("-V", "-o", str(tmp_path / "x.spv"))):  # OpenGL GLSL and Vulkan GLSL
@@ -117,8 +138,8 @@ void main() {
 
 @pytest.mark.gpu
 @pytest.mark.skipif(not __import__("os").path.exists(GLSLANG), reason="glslangValidator is not installed")
-@pytest.mark.parametrize("layout", ["pqp", "hd", "pqpd"])
-def test_exported_glsl_evaluates_the_model(tmp_path, layout):
+@pytest.mark.parametrize("layout, fmt", [("pqp", "log8"), ("hd", "float16"), ("pqpd", "log8")])
+def test_exported_glsl_evaluates_the_model(tmp_path, layout, fmt):
     """Compile the exported GLSL (as Vulkan GLSL, combined samplers split into
     texture + sampler, which WebGPU needs) to SPIR-V and run it in wgpu."""
     import re
@@ -130,7 +151,8 @@ def test_exported_glsl_evaluates_the_model(tmp_path, layout):
     fac = material(layout)
     lib = re.sub(r"layout\(binding = (\d+)\) uniform sampler2D (brdf_tex\d+);",
                  lambda m: f"layout(set = 0, binding = {int(m.group(1)) + 1}) uniform texture2D {m.group(2)}_t;\n"
-                           f"#define {m.group(2)} sampler2D({m.group(2)}_t, brdf_smp)", standalone_glsl(fac))
+                           f"#define {m.group(2)} sampler2D({m.group(2)}_t, brdf_smp)",
+                 standalone_glsl(fac, "log8" if fmt == "log8" else "linear"))
     assert lib.count("#define brdf_tex") == fac.layout.n_textures
     src = tmp_path / "eval.comp"
     src.write_text("#version 450\nlayout(local_size_x = 64) in;\n"
@@ -138,9 +160,10 @@ def test_exported_glsl_evaluates_the_model(tmp_path, layout):
     r = _validate(src, "-V", "-o", str(tmp_path / "eval.spv"))
     assert r.returncode == 0, r.stdout + r.stderr
     wi, wo = sample_pairs(2000, seed=10)
-    f = gpu_eval(fac, wi, wo, texture_format="float16", spirv=(tmp_path / "eval.spv").read_bytes())
-    err = np.abs(f - fac.eval(wi, wo, quantize=16))
-    assert np.all(err <= product_bound(fac, wi, wo, 16, TOL["gpu_lookup_float16"]))
+    f = gpu_eval(fac, wi, wo, texture_format=fmt, spirv=(tmp_path / "eval.spv").read_bytes())
+    q = "log8" if fmt == "log8" else 16
+    err = np.abs(f - fac.eval(wi, wo, quantize=q))
+    assert np.all(err <= product_bound(fac, wi, wo, q, TOL[f"gpu_lookup_{fmt}"]))
 
 
 def test_export_cli(tmp_path, capsys):
@@ -150,7 +173,7 @@ def test_export_cli(tmp_path, capsys):
     fac = material("pqp")
     path = io.save(fac, tmp_path / "planted.bfac")
     rc = main(["export", str(path), "--wgsl", str(tmp_path / "w"), "--glsl", str(tmp_path / "g"),
-               "--textures", "png"])
+               "--encoding", "linear", "--textures", "png"])
     assert rc == 0
     assert (tmp_path / "w" / "brdf_factored.wgsl").is_file() and (tmp_path / "g" / "example.frag").is_file()
     assert (tmp_path / "w" / "tex1_q.png").is_file() and not (tmp_path / "w" / "tex1_q.npy").exists()

@@ -74,7 +74,7 @@ def test_factored_lambertian_matches_the_analytic_image(renderer, scene):
 
 @pytest.mark.parametrize("layout", ["pqp", "hd", "pqpd"])
 @pytest.mark.parametrize("map_name", ["parabolic", "orthographic", "concentric"])
-@pytest.mark.parametrize("texture_format", ["unorm8", "float16"])
+@pytest.mark.parametrize("texture_format", ["log8", "unorm8", "float16"])
 def test_gpu_matches_cpu_shading_of_its_gbuffer(renderer, scene, layout, map_name, texture_format):
     from brdfactor.factor import get_layout
 
@@ -83,8 +83,7 @@ def test_gpu_matches_cpu_shading_of_its_gbuffer(renderer, scene, layout, map_nam
     fac = FactoredBRDF([smooth_texture(12 + 8 * k, k) for k in range(n_tex)], [3.0, 2.0, 1.5], layout, map_name)
     lights = some_lights(3)
     res = renderer.render(mesh, fac, cam, lights, texture_format=texture_format)
-    q = 8 if texture_format == "unorm8" else 16
-    cpu, _ = cpu_shade(gb, lambda l, v: fac.eval(l, v, quantize=q), cam, lights)
+    cpu, _ = cpu_shade(gb, lambda l, v: fac.eval(l, v, quantize=texture_format), cam, lights)
     assert res.image[gb.mask].std() > 5  # a textured, non-flat image
     assert psnr(res.image / 255.0, cpu, gb.mask) >= TOL["gpu_cpu_psnr"]
 

@@ -16,7 +16,13 @@ pytestmark = pytest.mark.gpu
 
 
 def product_bound(fac, wi, wo, quantize, delta):
-    """|f_gpu - f_cpu| <= α (Π (T_j + δ) - Π T_j) for lookups T_j each off by <= δ."""
+    """|f_gpu - f_cpu| <= α (Π (T_j + δ) - Π T_j) for lookups T_j each off by <= δ;
+    for log8, lookups of codes off by <= δ: f (exp(Σ_j span_j δ) - 1)."""
+    if quantize == "log8":
+        f = fac.eval(wi, wo, quantize="log8")
+        spans = [span for _, _, span in fac.log8()]
+        s = sum(spans[t] for _, t in fac.layout.factors)
+        return f * np.expm1(s * delta) + 1e-5 * f  # + float32 arithmetic (exp included)
     q = quantize_unorm8 if quantize == 8 else quantize_float16
     texs = [q(t) for t in fac.textures]
     hi = np.ones((wi.shape[0], 3))
@@ -30,7 +36,7 @@ def product_bound(fac, wi, wo, quantize, delta):
 
 @pytest.mark.parametrize("layout", sorted(LAYOUTS))
 @pytest.mark.parametrize("map_spec", ["parabolic", "parabolic:shrink=1", "orthographic", "concentric"])
-@pytest.mark.parametrize("texture_format", ["unorm8", "float16"])
+@pytest.mark.parametrize("texture_format", ["log8", "unorm8", "float16"])
 def test_wgsl_function_is_the_model(layout, map_spec, texture_format):
     gpu_or_skip()
     from brdfactor.render.evaluate import gpu_eval
@@ -43,7 +49,7 @@ def test_wgsl_function_is_the_model(layout, map_spec, texture_format):
     wi[:3] = [[0, 0, 1], [0, 0, 1], [1e-3, 0, 1]]
     wo[:3] = [[0, 0, 1], [0.6, 0.0, 0.8], [0, 0, 1]]
     wi[:3] /= np.linalg.norm(wi[:3], axis=1, keepdims=True)
-    quant = 8 if texture_format == "unorm8" else 16
+    quant = {"unorm8": 8, "float16": 16, "log8": "log8"}[texture_format]
     f_gpu = gpu_eval(fac, wi, wo, texture_format=texture_format)
     f_cpu = fac.eval(wi, wo, quantize=quant)
     assert np.all(np.isfinite(f_gpu))

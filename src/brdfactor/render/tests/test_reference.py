@@ -167,7 +167,7 @@ def test_bad_light_kind():
 
 
 @pytest.mark.gpu
-@pytest.mark.parametrize("layout, fmt", [("pqp", "unorm8"), ("pqr", "float16")])
+@pytest.mark.parametrize("layout, fmt", [("pqp", "unorm8"), ("pqp", "log8"), ("pqr", "float16")])
 def test_reference_equals_gpu_shader(layout, fmt):
     """The CPU reference on the GPU's own G-buffer reproduces the GPU image of an
     anisotropic factored BRDF (same formula, frame, horizon rule and texture precision)."""
@@ -186,7 +186,7 @@ def test_reference_equals_gpu_shader(layout, fmt):
     res = r.render(mesh, fac, c, LIGHTS, exposure=1.3, operator="reinhard")
     gb = r.gbuffer(mesh, c)
     np.testing.assert_array_equal(gb.mask, res.mask)
-    hdr, srgb = shade_gbuffer(gb, c, LIGHTS, fac, 1.3, "reinhard", quantize=8 if fmt == "unorm8" else 16)
+    hdr, srgb = shade_gbuffer(gb, c, LIGHTS, fac, 1.3, "reinhard", quantize=fmt)
     m = gb.mask
     assert m.sum() > 1000
     assert psnr(srgb, res.image, m) > TOL["gpu_cpu_psnr"]
