@@ -27,9 +27,13 @@ def register(sub):
     p.add_argument("--invalid", default="mask", help="mask (default) or floor zero/negative/NaN values")
     p.add_argument("--validation", type=int, default=100_000, metavar="N",
                    help="fresh random pairs for the validation error (0: none)")
+    p.add_argument("--interpolation", choices=["log", "linear"], default=None,
+                   help="lookup interpolation of the model: log (default; geometric, exactly the model "
+                        "the linear system solves, stored as log8 textures) or linear (the 2001 paper's "
+                        "filtering of texel values, stored as unorm8)")
     p.add_argument("--refine", type=int, default=0, metavar="K",
-                   help="Gauss-Newton steps fitting the rendered product instead of the log-linear "
-                        "surrogate (default 0: the paper's solution; 2 is usually enough)")
+                   help="with --interpolation linear: Gauss-Newton steps fitting the product of linear "
+                        "lookups instead of the log-linear surrogate (2 is usually enough)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -69,7 +73,8 @@ def summary(fac) -> str:
     maps = sorted(set(m.get("maps", [])))
     lines = [f"{m.get('source')}: layout {m.get('layout')} ({sizes}), map {', '.join(maps)}, "
              f"lambda {m.get('lam'):.3g}, solver {m.get('solver')}, {m.get('samples')} samples "
-             f"({m.get('origin')}), weights {m.get('weights')}"]
+             f"({m.get('origin')}), weights {m.get('weights')}, interpolation "
+             f"{m.get('interpolation', fac.interpolation)} ({fac.storage_8bit} at 8 bits)"]
     ic = m.get("invalid_counts", {})
     lines.append(f"  invalid values: {ic.get('invalid_total', 0)} (nan {ic.get('nan', 0)}, negative "
                  f"{ic.get('negative', 0)}, zero {ic.get('zero', 0)}) -> {m.get('invalid')}")
@@ -104,7 +109,7 @@ def run(args) -> int:
     fac = fit(args.source, layout=args.layout, map=args.map, resolution=_resolution(args.resolution),
               lam=_lam(args.lam), solver=args.solver, samples=args.samples, weights=args.weights,
               cv=args.cv, seed=args.seed, invalid=args.invalid, validation=args.validation,
-              refine=args.refine, progress=not args.no_progress)
+              refine=args.refine, interpolation=args.interpolation, progress=not args.no_progress)
     path = save(fac, args.output)
     print(summary(fac))
     print(f"wrote {path}")

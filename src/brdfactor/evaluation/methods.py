@@ -53,14 +53,17 @@ NMF_TERMS = 4
 PAPER_OPTIONS = {"layout": "pqp", "map": "parabolic", "resolution": 32, "lam": PAPER_LAM,
                  "solver": "qmr", "weights": "uniform", "interpolation": "linear"}
 
-#: Settings of ``best`` for analytic and dense measured sources: λ fixed, 2 Gauss–Newton
-#: steps on the rendered product (``refine=2``), and the layout/map chosen per material
-#: among three variants by the fit's own held-out error (fresh pairs independent of the
-#: evaluation's; criterion: float rel RMS, the paper's objective). See :data:`BEST_EVIDENCE`.
+#: Settings of ``best`` for analytic and dense measured sources: log interpolation (the
+#: model the linear system solves exactly; stored as log8), and layout × map × λ chosen
+#: per material among :data:`BEST_VARIANTS` by the fit's own held-out error (fresh pairs
+#: independent of the evaluation's; criterion :data:`SELECT_METRIC` of the 8-bit model,
+#: the fit's own log-space objective). See :data:`BEST_EVIDENCE`.
+BEST_VARIANTS = [{"layout": lay, "map": mp, "lam": lam}
+                 for lay in ("pqp", "hd") for mp in ("parabolic", "concentric") for lam in (0.01, 0.1, 1.0)]
+#: the held-out error that ``select`` minimises: (storage, metric)
+SELECT_METRIC = ("8bit", "log_rmse")
 BEST_OPTIONS = {"layout": "pqp", "map": "parabolic", "resolution": 32, "lam": PAPER_LAM,
-                "solver": "fast", "weights": "uniform", "refine": 2,
-                "select": [{"layout": "pqp", "map": "parabolic"}, {"layout": "pqp", "map": "concentric"},
-                           {"layout": "hd", "map": "parabolic"}]}
+                "solver": "fast", "weights": "uniform", "interpolation": "log", "select": BEST_VARIANTS}
 #: λ grid of ``best`` on scattered data. ``factor.cv.LAM_GRID`` (1e-4 .. 10) is too low for
 #: CURET: on samples 1, 5, 12, 30, 45, 61 the CV error still falls at its top (10); on this
 #: grid samples 1, 5, 61 choose 30, 10, 100 (interior minima).
@@ -73,17 +76,22 @@ BEST_SCATTERED = {"lam": "auto", "lam_grid": SCATTERED_LAM_GRID, "cv": 3, "selec
 #: 20 000 validation pairs, 64² sphere rendered with the 8-bit model; CURET 5-fold held
 #: out). Float validation rel RMS and sphere PSNR (dB), paper settings -> candidate:
 BEST_EVIDENCE = """\
-refine=2 (GN on the product): ggx-aniso 0.321 -> 0.174, PSNR 25.2 -> 27.7; gold-paint 0.131 -> 0.120,
-  37.0 -> 38.9; blue-fabric 0.183 -> 0.180, 43.0 -> 43.1 (better on every dense source);
-  CURET 5 with lam 0.1: 0.367 -> 0.340 float but 8-bit log RMSE 0.33 -> 1.96 (worse).
-concentric map (+refine=2): ggx-aniso 0.095, PSNR 33.5; gold-paint 0.120, 39.3; blue-fabric 0.182, 42.9.
-hd layout: blue-fabric 0.132, PSNR 47.4 (much better); gold-paint 0.113, 37.3; ggx-aniso 0.367, 25.2 (worse).
-  -> no single layout/map wins everywhere: `best` fits the three and keeps the one of least held-out error.
-cosine weights: gold-paint PSNR 40.2 (better) but blue-fabric 0.193 / 42.8 and ggx-aniso 0.322 (worse): not used.
-lam=auto: dense sources pick ~0.1 (gold-paint identical, ggx-aniso 0.321 -> 0.302) at 40-80 s per fit:
-  not used for dense data; CURET held out (default grid, picks its top, 10): #5 0.367 -> 0.183,
-  #12 0.277 -> 0.140, #30 0.137 -> 0.096: used for scattered data, on the wider SCATTERED_LAM_GRID.
-refine=2 with lam=auto on CURET: #5 0.183 -> 0.180, #12 0.1405 -> 0.1399 (neutral): kept.
+Study of 2026-12-14 (50 000 fit pairs, 20 000 fresh validation pairs, 8-bit storage):
+validation rel RMS / log RMSE of the stored model. OLD = the paper's linear lookups with
+2 Gauss-Newton steps (brdfactor 0.1's best) at unorm8; NEW = log interpolation, log8,
+layout/map/lambda selected by held-out log RMSE:
+  ggx-aniso 0.558/3.43 -> 0.088/0.097 (pqp parabolic 0.01); nbrdf chrome 0.421/0.913 -> 0.235/0.204 (hd),
+  blue-fabric 0.180/0.187 -> 0.133/0.095 (hd), gold-paint 0.120/0.143 -> 0.104/0.098 (hd),
+  brass 15.9/2.28 -> 5.38/0.403 (hd), black-phenolic 4.38/0.399 -> 8.42/0.232 (hd; pqp concentric
+  lambda 1 has the lower rel RMS, 3.77/0.359), specular-red-phenolic 0.174/0.215 -> 0.170/0.177;
+  rgl chm_mint 60.1/1.06 -> 25.6/0.737, aurora_white 45.8/1.24 -> 39.1/0.619,
+  irid_flake_paint1_fine 807/3.09 -> 237/1.18 (all hd).
+Log interpolation alone (pqp parabolic lambda 0.1, float): ggx-aniso 0.326 -> 0.087 rel RMS (the
+linear lookup of the same texels was the surrogate gap Gauss-Newton partly closed, 0.178).
+log8 vs unorm8 of the same model: texels < 1/510 of the max no longer round to 0 (chm_mint q
+spans 1e-11..1: unorm8 log RMSE 1.01, log8 0.79, float 0.79).
+Scattered data (CURET): lambda by 3-fold CV on SCATTERED_LAM_GRID (the default grid's top, 10,
+was still improving on samples 1, 5, 12, 30, 45, 61), pqp parabolic, log interpolation.
 """
 
 
@@ -186,16 +194,16 @@ def _select(src, seed, samples, progress, opts, variants, n_sel):
     for v in variants:
         m = fit(src, seed=seed, samples=samples, validation=n_sel, progress=progress, **{**opts, **v})
         val = m.meta["errors"].get("validation") or {}
-        e = val.get("float") or {}
-        score = float(e.get("rel_rms", float("inf")))
-        report.append({"options": dict(v), "rel_rms": score, "kind": val.get("kind")})
+        e = val.get(SELECT_METRIC[0]) or val.get("float") or {}  # CV reports float only
+        score = float(e.get(SELECT_METRIC[1], float("inf")))
+        report.append({"options": dict(v), SELECT_METRIC[1]: score, "kind": val.get("kind")})
         if best is None or score < best[0]:
             best = (score, m, dict(v))
     model = best[1]
     model.meta["selection"] = {"candidates": report, "selected": best[2],
-                               "criterion": "held-out float rel RMS of the fit's "
-                                            "own validation: fresh pairs independent of the evaluation's, "
-                                            "or K-fold CV of the fit data for scattered sources"}
+                               "criterion": f"held-out {SELECT_METRIC[1]} ({SELECT_METRIC[0]}) of the "
+                                            "fit's own validation: fresh pairs independent of the "
+                                            "evaluation's, or K-fold CV of the fit data for scattered sources"}
     return model
 
 
@@ -209,10 +217,10 @@ METHODS = {m.name: m for m in (
     Method("paper-fast", "the paper's settings (λ=0.1, uniform, 32×32 parabolic pqp) with the direct "
            "solver: the same linear system as QMR, solved by Cholesky (for large batches)", "homomorphic",
            {**PAPER_OPTIONS, "solver": "fast"}, _MCCOOL),
-    Method("best", "homomorphic at 2×32×32 texels: Gauss–Newton refinement, layout/map (pqp parabolic, "
-           "pqp concentric, hd) chosen by held-out error; λ by CV for scattered data", "homomorphic",
-           BEST_OPTIONS, _MCCOOL + " (+ brdfactor: selection, λ by CV, Gauss–Newton refinement)",
-           BEST_SCATTERED),
+    Method("best", "homomorphic at 2×32×32 texels, log interpolation and log8 textures; layout (pqp, hd), "
+           "map (parabolic, concentric) and λ chosen by held-out error; λ by CV for scattered data",
+           "homomorphic", BEST_OPTIONS,
+           _MCCOOL + " (+ brdfactor: log interpolation, log8 storage, selection, λ by CV)", BEST_SCATTERED),
     Method("svd1", "Kautz–McCool first SVD term g(ωi)·h(ωo), 2 textures 32×32", "separable",
            {"baseline": "kautz1999-svd", "terms": 1, "param": "wiwo"}, _KAUTZ),
     Method("svd-hd", "Kautz–McCool first SVD term in the half/difference frame g(h)·h(d), 32×32",

@@ -123,7 +123,11 @@ def test_best_options_dense_vs_scattered():
 
     best = get_method("best")
     dense = best.options_for(brdfactor.open_source("ggx"))
-    assert dense["refine"] == 2 and len(dense["select"]) == 3 and dense["lam"] == 0.1
+    assert dense["interpolation"] == "log" and "refine" not in dense
+    # layout x map x lambda variants, all within the texel budget
+    assert len(dense["select"]) == 12 and {v["layout"] for v in dense["select"]} == {"pqp", "hd"}
+    assert best.fit("blinn-phong:n=20", seed=0, samples=4000).storage_8bit == "log8"
     curet = brdfactor.open_source(f"{shared_path('curet', 'abrdf.dat')}#3")
     sc = best.options_for(curet)
     assert sc["lam"] == "auto" and sc["select"] is None and min(sc["lam_grid"]) > 1
+    assert sc["interpolation"] == "log"
