@@ -22,7 +22,10 @@ two textures, :data:`TEXEL_BUDGET` = 2 × 32 × 32 = 2048 texels per colour chan
 ``svd-k``      :data:`SVD_TERMS` signed SVD terms at equal storage (16×16 textures).
 ``normalized`` Kautz & McCool's normalized decomposition (one positive term, 32×32).
 ``nmf``        Lawrence, Rusinkiewicz & Ramamoorthi 2004: :data:`NMF_TERMS`-term
-               non-negative factorization at equal storage (16×16 textures).
+               non-negative factorization at equal storage (16×16 textures), in (ωi, ωo);
+``nmf-vh``     the same in the paper's own view/half-vector parameterisation (ωo, h);
+``nmf-hd``     the same in the half/difference frame (h, d) — on dense data the
+               strongest of the three (gold-paint sphere PSNR 31.8 dB vs 26.5 and 15.6).
 =============  =====================================================================
 
 Each :class:`Method` has ``fit(source, seed=0) -> BRDFSource``; the model has
@@ -231,6 +234,12 @@ METHODS = {m.name: m for m in (
            "separable", {"baseline": "kautz1999-normalized", "terms": 1, "param": "wiwo"}, _KAUTZ),
     Method("nmf", f"Lawrence et al. {NMF_TERMS}-term NMF in (ωi, ωo) at equal storage (16×16)",
            "separable", {"baseline": "lawrence2004-nmf", "terms": NMF_TERMS, "param": "wiwo"}, _LAWRENCE),
+    Method("nmf-vh", f"Lawrence et al. {NMF_TERMS}-term NMF in their view/half-vector parameterisation "
+           "(ωo, h) at equal storage (16×16)", "separable",
+           {"baseline": "lawrence2004-nmf", "terms": NMF_TERMS, "param": "viewhalf"}, _LAWRENCE),
+    Method("nmf-hd", f"{NMF_TERMS}-term NMF in the Gram–Schmidt half/difference frame (h, d) at equal "
+           "storage (16×16): the strongest NMF here on dense data", "separable",
+           {"baseline": "lawrence2004-nmf", "terms": NMF_TERMS, "param": "halfdiff"}, _LAWRENCE),
 )}
 
 #: the methods of a default comparison

@@ -13,7 +13,7 @@ from brdfactor.testing import shared_path
 
 
 def test_registry_names_and_errors():
-    for name in ("paper", "best", "svd1", "svd-hd", "svd-k", "normalized", "nmf"):
+    for name in ("paper", "best", "svd1", "svd-hd", "svd-k", "normalized", "nmf", "nmf-vh", "nmf-hd"):
         m = get_method(name)
         assert m.name == name and m.description and m.family in ("homomorphic", "separable")
     with pytest.raises(SpecError, match="valid choices: .*paper"):
@@ -23,7 +23,7 @@ def test_registry_names_and_errors():
     assert METHODS["paper"].options["solver"] == "qmr" and METHODS["paper"].options["weights"] == "uniform"
 
 
-@pytest.mark.parametrize("name", ["svd1", "svd-hd", "svd-k", "normalized", "nmf"])
+@pytest.mark.parametrize("name", ["svd1", "svd-hd", "svd-k", "normalized", "nmf", "nmf-vh", "nmf-hd"])
 def test_baselines_fit_at_equal_storage(name):
     model = get_method(name).fit("blinn-phong:n=20", seed=0)
     assert model.texel_count <= TEXEL_BUDGET and model.texel_count >= 0.95 * TEXEL_BUDGET
