@@ -164,6 +164,13 @@ def test_quantized_eval():
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
     with pytest.raises(InputError):
         m.eval(wi, wo, quantize=4)
+    # srgb8 (the evaluation's storage of separable models): small texels survive, signed
+    # textures fall back to snorm8
+    tiny = np.geomspace(1e-4, 1.0, 48).reshape(4, 4, 3)
+    assert np.all(quantize_texture(tiny, "srgb8")[tiny > 1e-3] > 0)
+    assert np.count_nonzero(quantize_texture(tiny, 8) == 0) > np.count_nonzero(quantize_texture(tiny, "srgb8") == 0)
+    np.testing.assert_array_equal(quantize_texture(signed, "srgb8"), q)
+    assert m.storage_8bit == "srgb8" and np.all(m.eval(wi, wo, quantize="srgb8") > 0)
 
 
 def test_save_load_roundtrip_exact(tmp_path):
