@@ -33,7 +33,7 @@ Image space: PSNR (display, dB) and ꟻLIP (LDR, mean) over the covered pixels
   WebGPU adapter or no mesh is available);
 
 both shaded on the CPU (:func:`~brdfactor.render.reference.shade_gbuffer`) with the
-source and with the approximation (8-bit textures, negative values clamped to 0 as a
+source and with the approximation (its 8-bit storage, negative values clamped to 0 as a
 display would) under the fixed camera :data:`CAMERA` and lights :data:`LIGHTS`. For a
 scattered source the reference image shades its interpolant — and the separable
 baselines are *fitted* to that interpolant (sampled on their texel grid) while the
@@ -233,7 +233,7 @@ def evaluate(source, approx, *, validation: int = 100_000, seed: int = 0, images
     Returns
     -------
     dict (JSON-ready)
-        ``rel_rms``, ``log_rmse``, ``cos_rmse``, ``max_rel`` (8-bit textures) and
+        ``rel_rms``, ``log_rmse``, ``cos_rmse``, ``max_rel`` (8-bit storage) and
         ``*_float``; ``validation`` (both, with ``kind`` and ``count``); ``images``
         (per scene) and flat ``psnr_<scene>``, ``flip_<scene>``; ``storage_bytes`` (8-bit),
         ``texels``, ``fit_time_s`` (``approx.meta``), ``image_time_s``.

@@ -19,7 +19,7 @@ at equal storage) to each material and writes ``DIR/index.html`` with its figure
   highlighted; and ``DIR/report.json`` with the same numbers.
 
 The numbers are those of :mod:`brdfactor.evaluation.evaluate`: BRDF errors of the
-approximation as stored (8-bit textures) on fresh validation pairs, or K-fold held-out
+approximation as stored (each model's 8-bit storage) on fresh validation pairs, or K-fold held-out
 measurements for scattered data (``cross_validated_evaluate``); image errors on its
 scene (camera, lights, G-buffers), shaded here once for both the figures and the table.
 
@@ -86,18 +86,18 @@ def fit_and_measure(source, method, *, seed, samples, validation, k=5):
 
 
 def render_rows(gb, camera, lights, source, approxs: dict):
-    """Shade the exact source and each approximation (as stored: 8-bit textures, values
+    """Shade the exact source and each approximation (as stored: its 8-bit storage, values
     clamped to ≥ 0) on one G-buffer, and compare them as :func:`.evaluate.image_metrics`
     does. -> ``(exact image, [(name, image, ꟻLIP heat map, {"psnr", "flip"})])``."""
     from ..render.images import heatmap
     from ..render.metrics import flip, psnr
     from ..render.reference import shade_gbuffer
-    from .evaluate import _Stored
+    from .evaluate import _Stored, stored_8bit
 
     _, ex = shade_gbuffer(gb, camera, lights, source)
     rows = []
     for name, ap in approxs.items():
-        _, im = shade_gbuffer(gb, camera, lights, _Stored(ap, 8))
+        _, im = shade_gbuffer(gb, camera, lights, _Stored(ap, stored_8bit(ap)))
         mean, fmap = flip(ex, im, gb.mask)  # = compare()'s psnr_masked, flip_masked
         rows.append((name, im, heatmap(np.where(gb.mask, fmap, 0.0), vmax=1.0),
                      {"psnr": psnr(ex, im, gb.mask), "flip": mean}))
@@ -361,7 +361,7 @@ HOW_TO_READ = (
     "incidence (the mirror direction at θo = θi, grey line), log scale — the exact "
     "BRDF in black. <b>Sweeps</b>: validation error of the homomorphic fit as the smoothness "
     "λ and the texture resolution change. <b>Renders</b>: the exact BRDF, the approximation "
-    "(8-bit textures, as a GPU samples them) and the per-pixel ꟻLIP error (black = none, "
+    "(8-bit textures in each model's storage, as a GPU samples them) and the per-pixel ꟻLIP error (black = none, "
     "white = 1), on a ray-traced sphere and, where a GPU adapter exists, on the Venus mesh. "
     "<b>Table</b>: relative RMS, RMS of log f and cosine-weighted RMS (sr⁻¹) of the stored "
     "(8-bit) approximation on the validation set named under each material (fresh random "

@@ -145,9 +145,11 @@ def summary_markdown(records, methods=None, best: str = "best") -> str:
     mats = sorted({r.get("material") for r in records})
     lines = ["# brdfactor batch summary", "",
              f"{len(mats)} materials, {len(ok)} finished tasks, {len(bad)} failed. "
-             "BRDF metrics with 8-bit textures (\"float\": unquantised) on the validation set "
+             "BRDF metrics with each model's 8-bit storage (log8 for log-interpolated homomorphic "
+             "models, unorm8 for the paper's linear one, sRGB / snorm8 for separable ones; "
+             "\"float\": unquantised) on the validation set "
              "(fresh random pairs; held-out folds for scattered data); image metrics over covered "
-             "pixels, 8-bit textures. "
+             "pixels, same storage. "
              "Cells: median [q1, q3] over materials.", "", summary_table(ok, methods=methods)]
     if any(r.get("method") == best for r in ok):
         lines += ["## Margins of best", "", margins_markdown(ok, best)]
