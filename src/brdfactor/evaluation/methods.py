@@ -93,6 +93,9 @@ Log interpolation alone (pqp parabolic lambda 0.1, float): ggx-aniso 0.326 -> 0.
 linear lookup of the same texels was the surrogate gap Gauss-Newton partly closed, 0.178).
 log8 vs unorm8 of the same model: texels < 1/510 of the max no longer round to 0 (chm_mint q
 spans 1e-11..1: unorm8 log RMSE 1.01, log8 0.79, float 0.79).
+Selected in the batches (nbrdf 50, rgl 7): hd concentric 0.01 36, hd parabolic 0.01 13, hd parabolic
+  0.1 4, pqp parabolic 0.1 2 / 0.01 1, pqp concentric 0.01 1. lambda below 0.01 changes nothing (hd
+  concentric, 3e-4 .. 0.01: gold-paint 0.099 log RMSE throughout, chrome 0.206 -> 0.204, ggx-aniso 0.210 -> 0.208).
 Scattered data (CURET): lambda by 3-fold CV on SCATTERED_LAM_GRID (the default grid's top, 10,
 was still improving on samples 1, 5, 12, 30, 45, 61), pqp parabolic, log interpolation.
 """
