@@ -79,10 +79,13 @@ def run(args) -> int:
                                         for k, (h, w) in enumerate(d.get("resolutions", [])))
         main["alpha"] = d.get("alpha")
         main["texels"] = d.get("texels")
+        if d.get("interpolation"):
+            main["interpolation"] = f"{d['interpolation']} (8-bit storage {d.get('storage_8bit')})"
         main["storage"] = (f"{d.get('storage_bytes_8bit')} B at 8 bit, "
                            f"{d.get('storage_bytes_16bit')} B at 16 bit")
     rest = {k: v for k, v in d.items() if k not in main and k not in (
-        "layout", "maps", "resolutions", "storage_bytes_8bit", "storage_bytes_16bit", "meta")}
+        "layout", "maps", "resolutions", "storage_bytes_8bit", "storage_bytes_16bit", "meta", "interpolation",
+        "storage_8bit")}
     width = max(len(k) for k, _ in list(_rows(main)) + list(_rows(rest)) + list(
         _rows({"meta": d.get("meta") or {}}))) + 2
     for k, v in list(_rows(main)) + list(_rows(rest)):

@@ -211,6 +211,8 @@ class FactoredBRDF(BRDFSource):
             "resolutions": [list(t.shape[:2]) for t in self.textures],
             "alpha": self.alpha.tolist(),
             "texels": self.texel_count,
+            "interpolation": self.interpolation,
+            "storage_8bit": self.storage_8bit,
             "storage_bytes_8bit": self.storage_bytes(8),
         })
         d["meta"] = self.meta

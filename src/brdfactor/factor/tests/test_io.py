@@ -42,6 +42,7 @@ def _same(a: FactoredBRDF, b: FactoredBRDF):
         assert s.tobytes() == t.tobytes()  # bit for bit
     assert a.alpha.tobytes() == b.alpha.tobytes()
     assert a.layout == b.layout and a.maps == b.maps and a.name == b.name
+    assert a.interpolation == b.interpolation
 
 
 @pytest.mark.parametrize("layout, maps", [
@@ -59,6 +60,24 @@ def test_roundtrip_exact(tmp_path, layout, maps):
     # and through the registry
     assert detect_format(path).name == "bfac"
     _same(fac, open_source(path))
+
+
+def test_interpolation_is_stored_and_files_without_it_are_linear(tmp_path, good_bytes):
+    fac = _model()
+    log = FactoredBRDF(fac.textures, fac.alpha, fac.layout, fac.maps, name="log", interpolation="log")
+    back = fio.load(log.save(tmp_path / "log.bfac"))
+    assert back.interpolation == "log" and back.storage_8bit == "log8"
+    wi, wo = sample_pairs(300, seed=2)
+    assert np.array_equal(back.eval(wi, wo), log.eval(wi, wo))
+    assert not np.allclose(back.eval(wi, wo), fac.eval(wi, wo))  # it is a different model
+    # brdfactor 0.1 files had no "interpolation" key: they load as linear
+    hlen = struct.unpack_from("<I", good_bytes, 14)[0]
+    hdr = json.loads(good_bytes[22:22 + hlen])
+    hdr.pop("interpolation")
+    assert fio.from_bytes(_rebuild(hdr, good_bytes[22 + hlen:])).interpolation == "linear"
+    hdr["interpolation"] = "cubic"
+    with pytest.raises(FileFormatError, match="interpolation"):
+        fio.from_bytes(_rebuild(hdr, good_bytes[22 + hlen:]))
 
 
 def test_roundtrip_compressed_and_float32(tmp_path):

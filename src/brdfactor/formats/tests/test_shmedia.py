@@ -187,6 +187,11 @@ def test_export_2001_reads_back(tmp_path):
     b2 = open_source(export_2001(big, tmp_path / "big", "big")[-1])
     np.testing.assert_allclose(b2.alpha, big.alpha * (2 * p.max()) ** 2 * (3 * q.max()), rtol=1e-12)
     np.testing.assert_allclose(b2.eval(wi, wo), big.eval(wi, wo), rtol=3 * 0.5 / 255 / 0.05)
+    # the database renders linear lookups: a log-interpolated model is refused, nothing written
+    log = FactoredBRDF([p, q], [0.3, 0.2, 0.1], interpolation="log")
+    with pytest.raises(InputError, match="linear"):
+        export_2001(log, tmp_path / "log", "log")
+    assert not (tmp_path / "log" / "log.txt").exists()
 
 
 def test_export_2001_satin_roundtrip_exact(tmp_path):
