@@ -29,7 +29,7 @@ def run(args) -> int:
     from ..factor.model import FactoredBRDF
     from ..registry import open_source
     from ..render.glsl import export_glsl
-    from ..render.shaders import export_wgsl
+    from ..render.export import export_wgsl
 
     if not (args.wgsl or args.glsl):
         raise InputError("nothing to do: give --wgsl DIR and/or --glsl DIR")

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .shaders import LOG8_COMMENT, ConstantLog8, factored_functions, readme_text, wgsl_float, write_textures
+from .export import export_encoding, readme_text, write_textures
+from .shaders import LOG8_COMMENT, ConstantLog8, factored_functions, wgsl_float
 
 GLSL_COMMON = """\
 // Hemisphere maps and the half/difference frame (brdfactor.factor.maps,
@@ -112,8 +113,6 @@ def example_fragment(brdf, encoding: str = "linear") -> str:
 def export_glsl(brdf, out_dir, *, formats=("png", "npy"), encoding: str | None = None) -> list:
     """Write ``brdf_factored.glsl``, ``example.frag``, the textures and ``README.md``
     (textures and shader in *encoding*: ``"log8"`` or ``"linear"``; default the model's own)."""
-    from .shaders import export_encoding
-
     encoding = export_encoding(brdf, encoding)
     from .._io import write_text_atomic
 

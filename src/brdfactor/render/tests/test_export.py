@@ -29,7 +29,7 @@ def material(layout="pqpd", maps=("parabolic", "concentric", "orthographic"), in
 def test_wgsl_export_writes_log8_codes_and_their_parameters(tmp_path):
     import json
 
-    from brdfactor.render.shaders import export_wgsl
+    from brdfactor.render.export import export_wgsl
 
     fac = material()
     files = export_wgsl(fac, tmp_path, encoding="log8")
@@ -47,7 +47,7 @@ def test_wgsl_export_writes_log8_codes_and_their_parameters(tmp_path):
 
 
 def test_wgsl_export_writes_files_and_textures(tmp_path):
-    from brdfactor.render.shaders import export_wgsl
+    from brdfactor.render.export import export_wgsl
 
     fac = material()
     files = export_wgsl(fac, tmp_path, encoding="linear")
@@ -72,7 +72,7 @@ def test_exported_wgsl_compiles_and_is_the_model(tmp_path, layout):
     gpu_or_skip()
     from brdfactor.render.gpu import get_device
     from brdfactor.render.evaluate import gpu_eval
-    from brdfactor.render.shaders import export_wgsl
+    from brdfactor.render.export import export_wgsl
 
     fac = material(layout, interpolation="log")
     export_wgsl(fac, tmp_path)  # a log model exports log8 by default
