@@ -13,9 +13,15 @@ texel-centre, bilinear and clamp arithmetic is the GPU's own — the arithmetic 
 are ported from :mod:`brdfactor.factor.maps` and
 :mod:`brdfactor.directions.rusinkiewicz` in ``wgsl/brdf_common.wgsl``.
 
+With ``log8`` textures (``encoding="log8"``) the lookups filter 8-bit codes *u* of
+:math:`\log T` and each function returns ``exp2(bias + Σ span₂·u)``
+(:func:`log8_constants`): geometric interpolation, the model of a ``"log"``
+FactoredBRDF.
+
 Bindings of a material (bind group ``group``, default 1): ``binding 0`` the sampler,
-``binding 1 + k`` texture *k* of the layout (``texture_2d<f32>``), ``binding 8`` a
-uniform ``BrdfMaterial { alpha: vec4<f32> }`` (unless α is baked in as a constant).
+``binding 1 + k`` texture *k* of the layout (``texture_2d<f32>``), ``binding 8`` the
+uniform ``BrdfMaterial`` (:data:`MATERIAL_STRUCT`: α and the log8 constants), unless
+they are baked in as constants (exported shaders, :mod:`brdfactor.render.export`).
 """
 from __future__ import annotations
 
