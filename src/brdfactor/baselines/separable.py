@@ -23,7 +23,8 @@ plus one float32 RGB scale per texture (12 bytes each: a texture is stored divid
 its per-channel max |texel|, as unorm or, when signed, snorm). The evaluation charges
 a separable model its :attr:`SeparableBRDF.storage_8bit`, ``srgb8``: non-negative
 textures as ``rgba8unorm-srgb`` (the GPU decodes before filtering, so the sum stays
-linear, and small texels keep ~2 % precision instead of rounding to 0 below 1/510);
+linear, and small texels keep a few per cent of precision down to ~1e-2 of the
+maximum, ~15 % at 1e-3, instead of rounding to 0 below 1/510);
 signed ones as snorm8. A homomorphic ``pqp``
 model at 32×32 has 2 textures, 2048 texels; a 1-term separable model at 32×32 has
 the same; a K-term one at equal storage uses textures of side

@@ -10,7 +10,7 @@ until the GPU is done, :meth:`brdfactor.render.renderer.Renderer.time_frames`) f
 factored       a pqp factorization, 32×32 parabolic textures (``--factors FILE``
                for a real one), 8-bit log8 textures (``--texture-format``): 2
                bilinear lookups per light (p(ωo) once per pixel)
-factored_unorm8 the same factorization with linear ``unorm8`` textures (no decode),
+factored_unorm8 the same texels as a linear model in ``unorm8`` textures (no decode),
                timed too when the format is not already unorm8
 lambert        plain Lambertian shading, no lookup: the baseline
 tabulated      the same BRDF tabulated at MERL resolution (90×90×180 RGB,
@@ -121,10 +121,14 @@ def run(args) -> dict:
     centre = (lo + hi) / 2
     radius = float(np.linalg.norm(hi - lo) / 2)
     cam = Camera(eye=centre + np.array([0.0, 0.1, 2.9]) * radius, target=centre, fov_y=40.0, width=w, height=h)
+    fac.check_format(args.texture_format)
     materials = {"factored": fac, "lambert": LambertMaterial([0.8, 0.8, 0.8])}
     formats = {"factored": args.texture_format}
-    if args.texture_format != "unorm8":  # the linear 8-bit twin: the cost of decoding
-        materials["factored_unorm8"] = fac
+    if args.texture_format != "unorm8":  # the linear 8-bit twin (same texels): the cost of decoding
+        from ..factor.model import FactoredBRDF
+
+        materials["factored_unorm8"] = FactoredBRDF(fac.textures, fac.alpha, fac.layout, fac.maps,
+                                                    name=f"{fac.name} (linear)", interpolation="linear")
         formats["factored_unorm8"] = "unorm8"
     if not args.no_tabulated:
         materials["tabulated"] = tabulate(fac)
@@ -160,7 +164,7 @@ def run(args) -> dict:
     storage = {"factored": fac.storage_bytes(bits, encoding=args.texture_format),
                "lambert": materials["lambert"].storage_bytes()}
     if "factored_unorm8" in materials:
-        storage["factored_unorm8"] = fac.storage_bytes(8, encoding="unorm8")
+        storage["factored_unorm8"] = materials["factored_unorm8"].storage_bytes(8)
     if "tabulated" in materials:
         storage["tabulated"] = materials["tabulated"].storage_bytes(16)
     result = {

@@ -16,9 +16,9 @@ def register(sub):
     p.add_argument("--wgsl", metavar="DIR", help="write a WebGPU (WGSL) shader and its textures into DIR")
     p.add_argument("--glsl", metavar="DIR", help="write a GLSL 4.50 shader and its textures into DIR")
     p.add_argument("--encoding", choices=["log8", "linear"], default=None,
-                   help="texture encoding: log8 (8-bit log codes, decoded in the shader: uniform "
-                        "relative precision) or linear (rgba8unorm PNG / rgba16float .npy); default: "
-                        "the model's own (log8 for log-interpolated fits, linear otherwise)")
+                   help="texture encoding, checked against the model: log8 (8-bit log codes decoded "
+                        "in the shader) for log-interpolated fits, linear (rgba8unorm PNG / "
+                        "rgba16float .npy) for linear ones; default: the model's own")
     p.add_argument("--textures", choices=["png", "npy", "both"], default="both",
                    help="linear encoding: texture files to write, 8-bit PNG, float32 .npy, or both (default)")
     p.set_defaults(func=run)

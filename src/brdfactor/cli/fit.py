@@ -30,7 +30,7 @@ def register(sub):
     p.add_argument("--interpolation", choices=["log", "linear"], default=None,
                    help="lookup interpolation of the model: log (default; geometric, exactly the model "
                         "the linear system solves, stored as log8 textures) or linear (the 2001 paper's "
-                        "filtering of texel values, stored as unorm8)")
+                        "filtering of texel values, stored as unorm8; the default with --refine)")
     p.add_argument("--refine", type=int, default=0, metavar="K",
                    help="with --interpolation linear: Gauss-Newton steps fitting the product of linear "
                         "lookups instead of the log-linear surrogate (2 is usually enough)")

@@ -340,6 +340,8 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
     rows = np.concatenate(rows_all)
 
     class _Pred:  # replays the held-out predictions through brdf_errors
+        storage_8bit = stored_8bit(model)
+
         def eval(self, wi, wo, check=False, quantize=None):
             return np.vstack(preds["float" if quantize is None else "8bit"])
 

@@ -73,11 +73,11 @@ BEST_OPTIONS = {"layout": "pqp", "map": "parabolic", "resolution": 32, "lam": PA
 SCATTERED_LAM_GRID = (3.0, 10.0, 30.0, 100.0, 300.0)
 #: Overrides of ``best`` for scattered measured sources (CURET): λ by 3-fold CV over
 #: :data:`SCATTERED_LAM_GRID` on the training data only (nested inside the evaluation's
-#: K-fold CV), no layout selection (one CV per variant would triple the cost), parabolic pqp.
+#: K-fold CV), no layout selection (a nested CV per variant would multiply the cost by the
+#: number of variants), parabolic pqp.
 BEST_SCATTERED = {"lam": "auto", "lam_grid": SCATTERED_LAM_GRID, "cv": 3, "select": None}
-#: The study behind the choices (``evaluation/tests/study_best.py``, 50 000 fit pairs,
-#: 20 000 validation pairs, 64² sphere rendered with the 8-bit model; CURET 5-fold held
-#: out). Float validation rel RMS and sphere PSNR (dB), paper settings -> candidate:
+#: The study behind the choices (``evaluation/tests/study_best.py`` reproduces it: 50 000
+#: fit pairs, 20 000 validation pairs, each model in its own 8-bit storage):
 BEST_EVIDENCE = """\
 Study of 2026-12-14 (50 000 fit pairs, 20 000 fresh validation pairs, 8-bit storage):
 validation rel RMS / log RMSE of the stored model. OLD = the paper's linear lookups with

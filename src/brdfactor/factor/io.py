@@ -337,7 +337,8 @@ def export_2001(fac: FactoredBRDF, directory, name: str) -> list:
     Raises
     ------
     InputError
-        Not a p·q·p / parabolic-7/8 model, or a bad *name*.
+        Not a linear-interpolation p·q·p / parabolic-7/8 model (the database renders
+        linear lookups), or a bad *name*.
     """
     check_2001(fac)
     if (not isinstance(name, str) or not name or name in (".", "..")

@@ -23,7 +23,12 @@ Stored textures (``eval(..., quantize=)``, the renderer's ``texture_format``):
             (:func:`~brdfactor.factor.texture.encode_log8`), filtered as codes and
             exponentiated: geometric interpolation, uniform relative precision (the
             8-bit storage of ``"log"`` models, :attr:`FactoredBRDF.storage_8bit`)
-``float16`` half floats, linear filtering (``rgba16float``); ``16`` too
+
+A format stores one kind of model (:data:`FORMATS`): ``unorm8`` only linear models,
+``log8`` only log ones; asking for the other is an error, not a silent change of model.
+``float16`` half floats (``rgba16float``); ``16`` too: of the texel values for a
+            ``"linear"`` model, of :math:`\log T` for a ``"log"`` one (filtered, then
+            exponentiated in the shader)
 ==========  ==================================================================
 """
 from __future__ import annotations
@@ -43,6 +48,9 @@ ENCODINGS = ("unorm8", "log8", "float16")
 INTERPOLATIONS = ("linear", "log")
 #: the 8-bit storage of a model of each interpolation
 STORAGE_8BIT = {"linear": "unorm8", "log": "log8"}
+#: the texture formats that store a model of each interpolation (a format of the other
+#: kind would filter different quantities: a different model, so it is refused)
+FORMATS = {"linear": ("unorm8", "float16"), "log": ("log8", "float16")}
 #: bytes per texture of the log8 decode parameters (lo, span: 3 + 3 float32)
 LOG8_PARAM_BYTES = 24
 
@@ -131,6 +139,22 @@ class FactoredBRDF(BRDFSource):
             return [quantize_unorm8(t) for t in self.textures]
         return [quantize_float16(t) for t in self.textures]
 
+    def check_format(self, texture_format) -> str:
+        """The canonical name of *texture_format* if it stores this model (:data:`FORMATS`),
+        else InputError naming the formats that do."""
+        enc = encoding_name(texture_format)
+        ok = FORMATS[self.interpolation]
+        if enc not in ok:
+            raise InputError(f"texture format {texture_format!r} cannot store {self.name!r}: a "
+                             f"{self.interpolation!r}-interpolated model is stored as "
+                             f"{' or '.join(ok)}")
+        return enc
+
+    def log_textures(self) -> list:
+        """``log T`` of every texture (floored at :data:`~brdfactor.factor.texture.LOG8_FLOOR`):
+        the quantity a ``"log"`` model interpolates."""
+        return [np.log(np.maximum(t, LOG8_FLOOR)) for t in self.textures]
+
     def log8(self) -> list:
         """The ``log8`` storage of every texture: ``(codes (H, W, 3) uint8, lo (3,), span (3,))``
         (:func:`~brdfactor.factor.texture.encode_log8`)."""
@@ -142,14 +166,18 @@ class FactoredBRDF(BRDFSource):
         Parameters
         ----------
         quantize : None, 8 / "unorm8", "log8" or 16 / "float16"
-            Evaluate with the textures as a texture of that encoding holds them and
-            the GPU filters them (module docstring): what the renderer computes.
+            Evaluate with the textures as a texture of that format holds them and
+            the GPU filters them (module docstring): what the renderer computes. The
+            format must store this model's interpolation (:meth:`check_format`).
         """
-        enc = encoding_name(quantize)
-        if enc is None:
+        if encoding_name(quantize) is None:
             return super().eval(wi, wo, check=check)
+        enc = self.check_format(quantize)
         if enc == "log8":
             logs = [(c.reshape(-1, 3) / 255.0, lo, span) for c, lo, span in self.log8()]
+            return self._eval_above_horizon(lambda a, b: self._log_product(logs, a, b), wi, wo, check)
+        if self.interpolation == "log":  # float16 of log T
+            logs = [(quantize_float16(lt).reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
             return self._eval_above_horizon(lambda a, b: self._log_product(logs, a, b), wi, wo, check)
         texs = self._textures(enc)
         return self._eval_above_horizon(lambda a, b: self._product(texs, a, b), wi, wo, check)
@@ -172,7 +200,7 @@ class FactoredBRDF(BRDFSource):
 
     def _eval(self, wi, wo):
         if self.interpolation == "log":
-            logs = [(np.log(np.maximum(t, LOG8_FLOOR)).reshape(-1, 3), 0.0, 1.0) for t in self.textures]
+            logs = [(lt.reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
             return self._log_product(logs, wi, wo)
         return self._product(self.textures, wi, wo)
 
@@ -199,7 +227,7 @@ class FactoredBRDF(BRDFSource):
         """Bytes of RGB texture storage at *bits* per channel, plus α (3 float32), plus
         the decode parameters when the encoding is ``log8`` (at 8 bits the default
         encoding is :attr:`storage_8bit`)."""
-        enc = encoding or (self.storage_8bit if int(bits) == 8 else None)
+        enc = self.check_format(encoding) if encoding else (self.storage_8bit if int(bits) == 8 else None)
         extra = LOG8_PARAM_BYTES * self.layout.n_textures if enc == "log8" else 0
         return self.texel_count * 3 * int(bits) // 8 + 12 + extra
 

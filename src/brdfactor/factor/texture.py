@@ -113,15 +113,19 @@ def quantize_float16(texture: np.ndarray) -> np.ndarray:
     return np.asarray(texture, dtype=np.float16).astype(np.float64)
 
 
-#: smallest texel value the log encoding represents (texels are normalised to max 1)
+#: smallest texel value the float log model represents (zero texels of a .bfac file)
 LOG8_FLOOR = 1e-30
+#: largest log range (nats) of one log8 channel: texels more than 1e12 below the channel's
+#: maximum are stored at that floor, so a zero texel cannot coarsen the whole channel's
+#: step (e^(27.6/255) = 1.114 at most)
+LOG8_MAX_SPAN = float(np.log(1e12))
 
 
 def encode_log8(texture: np.ndarray):
     r"""Logarithmic 8-bit encoding of a positive ``(H, W, C)`` texture.
 
-    Per channel *c*, with :math:`\ell_c = \min \log T_c` and
-    :math:`\sigma_c = \max \log T_c - \ell_c`,
+    Per channel *c*, with :math:`\ell_c = \max(\min \log T_c,\ \max \log T_c -`
+    :data:`LOG8_MAX_SPAN`) and :math:`\sigma_c = \max \log T_c - \ell_c`,
 
     .. math:: u = \mathrm{round}\!\big(255\,(\log T - \ell_c)/\sigma_c\big),\qquad
               \hat T = \exp\!\big(\ell_c + \sigma_c\,\tilde u\big)
@@ -143,8 +147,9 @@ def encode_log8(texture: np.ndarray):
     t = np.asarray(texture, dtype=np.float64)
     lt = np.log(np.maximum(t, LOG8_FLOOR))
     flat = lt.reshape(-1, lt.shape[-1])
-    lo = flat.min(axis=0)
-    span = flat.max(axis=0) - lo
+    hi = flat.max(axis=0)
+    lo = np.maximum(flat.min(axis=0), hi - LOG8_MAX_SPAN)
+    span = hi - lo
     scale = np.divide(255.0, span, out=np.zeros_like(span), where=span > 0)
     codes = np.clip(np.round((lt - lo) * scale), 0, 255).astype(np.uint8)
     return codes, lo, span

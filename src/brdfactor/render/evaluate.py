@@ -29,7 +29,7 @@ fn brdf_eval_main(@builtin(global_invocation_id) id: vec3<u32>) {
 """
 
 
-def gpu_eval(brdf, wi, wo, *, texture_format: str = "unorm8", code: str | None = None,
+def gpu_eval(brdf, wi, wo, *, texture_format: str | None = None, code: str | None = None,
              spirv: bytes | None = None, device=None) -> np.ndarray:
     """Evaluate a factored BRDF with its exported WGSL function on the GPU.
 
@@ -56,18 +56,20 @@ def gpu_eval(brdf, wi, wo, *, texture_format: str = "unorm8", code: str | None =
     from .shaders import shader_encoding, standalone_wgsl
 
     wgpu = require("wgpu", "GPU evaluation")
+    texture_format = brdf.check_format(texture_format or brdf.storage_8bit)
     wi, wo = check_directions(wi, wo)
     n = wi.shape[0]
     d = device or get_device()
     if spirv is not None:
         module, entry = d.create_shader_module(code=bytes(spirv)), "main"
     else:
-        module, entry = d.create_shader_module(code=(code or standalone_wgsl(brdf, encoding=shader_encoding(texture_format)))
+        module, entry = d.create_shader_module(code=(code or standalone_wgsl(
+            brdf, encoding=shader_encoding(brdf, texture_format), texture_format=texture_format))
                                                + _EVAL_MAIN), "brdf_eval_main"
     pipe = d.create_compute_pipeline(layout="auto", compute={"module": module, "entry_point": entry})
     sampler = d.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="nearest",
                                address_mode_u="clamp-to-edge", address_mode_v="clamp-to-edge")
-    textures = [upload_texture_2d(d, t, texture_format) for t in brdf.textures]
+    textures = [upload_texture_2d(d, t, texture_format, brdf.interpolation) for t in brdf.textures]
     g0 = d.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[
         {"binding": 0, "resource": sampler}] + [
         {"binding": 1 + k, "resource": t.create_view()} for k, t in enumerate(textures)])

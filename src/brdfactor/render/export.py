@@ -7,7 +7,7 @@ float32 ``.npy``) and a README on bindings, frame convention and inputs.
 """
 from __future__ import annotations
 
-from ..errors import unknown_choice
+from ..errors import InputError, unknown_choice
 from .shaders import standalone_wgsl
 
 
@@ -135,11 +135,19 @@ def _texture_note(encoding: str) -> str:
             "`rgba16float` for more precision).")
 
 
-def export_encoding(brdf, encoding: str | None = None) -> str:
-    """The export encoding: *encoding*, or the model's own (log8 for ``"log"`` interpolation)."""
-    enc = encoding or ("log8" if brdf.storage_8bit == "log8" else "linear")
+def export_encoding(brdf, encoding: str | None = None, formats=("png", "npy")) -> str:
+    """The export encoding of *brdf*: ``"log8"`` for a ``"log"`` model, ``"linear"`` for a
+    linear one. An explicit *encoding* must be that one (the other would store a different
+    model); log8 textures are PNG codes, so *formats* must include ``"png"`` then."""
+    own = "log8" if brdf.interpolation == "log" else "linear"
+    enc = encoding or own
     if enc not in ("log8", "linear"):
         raise unknown_choice("export encoding", enc, ["log8", "linear"])
+    if enc != own:
+        raise InputError(f"{brdf.name!r} is a {brdf.interpolation!r}-interpolated model: it exports as "
+                         f"{own}; {enc} textures would hold a different model")
+    if enc == "log8" and "png" not in formats:
+        raise InputError("log8 textures are written as PNG codes; .npy textures are for linear models")
     return enc
 
 
@@ -147,7 +155,7 @@ def export_wgsl(brdf, out_dir, *, formats=("png", "npy"), encoding: str | None =
     """Write ``brdf_factored.wgsl``, the textures and ``README.md`` into *out_dir*
     (textures and shader in *encoding*: ``"log8"`` or ``"linear"``; default the model's own,
     :func:`export_encoding`)."""
-    encoding = export_encoding(brdf, encoding)
+    encoding = export_encoding(brdf, encoding, formats)
     from pathlib import Path
 
     from .._io import write_text_atomic

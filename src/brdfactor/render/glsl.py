@@ -113,7 +113,7 @@ def example_fragment(brdf, encoding: str = "linear") -> str:
 def export_glsl(brdf, out_dir, *, formats=("png", "npy"), encoding: str | None = None) -> list:
     """Write ``brdf_factored.glsl``, ``example.frag``, the textures and ``README.md``
     (textures and shader in *encoding*: ``"log8"`` or ``"linear"``; default the model's own)."""
-    encoding = export_encoding(brdf, encoding)
+    encoding = export_encoding(brdf, encoding, formats)
     from .._io import write_text_atomic
 
     out_dir = Path(out_dir)

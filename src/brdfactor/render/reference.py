@@ -67,9 +67,9 @@ def shade_points(position, normal, tangent, eye, lights, source, *, quantize=Non
         Camera position.
     lights : list of Light
     source : BRDFSource
-    quantize : None, 8 or 16
-        Passed to ``FactoredBRDF.eval`` (textures as an 8-bit unorm / float16 texture
-        holds them); ignored for other sources.
+    quantize : None or a texture format ("log8", "unorm8" / 8, "float16" / 16)
+        Passed to ``FactoredBRDF.eval`` (textures as a texture of that format holds
+        them); ignored for other sources.
     """
     from ..factor.model import FactoredBRDF
 
@@ -118,8 +118,8 @@ def shade_gbuffer(gbuffer: GBuffer, camera: Camera, lights, source, exposure: fl
         Multiplier applied before the tone map.
     tonemap : {"reinhard", "clamp"}
         The tone map (:func:`brdfactor.render.scene.tonemap`).
-    quantize : None, 8 or 16
-        Texture precision for a FactoredBRDF (to match the GPU's texture format).
+    quantize : None or a texture format ("log8", "unorm8" / 8, "float16" / 16)
+        Texture storage of a FactoredBRDF (to match the GPU's texture format).
     chunk : int
         Pixels per batch.
 

@@ -98,16 +98,21 @@ def _check_mesh(mesh):
         raise InputError(f"mesh {mesh.name!r}: face indices outside 0..{v.shape[0] - 1}")
 
 
-def upload_texture_2d(device, data: np.ndarray, texture_format: str = "unorm8"):
+def upload_texture_2d(device, data: np.ndarray, texture_format: str = "unorm8", interpolation: str = "linear"):
     """Upload an ``(H, W, 3)`` texture as ``rgba8unorm`` (``unorm8``: ``round(255·clip(x, 0, 1))``,
     = :func:`~brdfactor.factor.texture.quantize_unorm8`; ``log8``: the codes of
     :func:`~brdfactor.factor.texture.encode_log8`) or ``rgba16float``
-    (= :func:`~brdfactor.factor.texture.quantize_float16`); row 0 is t = 0."""
+    (= :func:`~brdfactor.factor.texture.quantize_float16`; of log T for a ``"log"`` model's
+    texture, *interpolation*); row 0 is t = 0."""
     import wgpu
 
     if texture_format not in TEXTURE_FORMATS:
         raise unknown_choice("texture format", texture_format, TEXTURE_FORMATS)
     h, w, _ = data.shape
+    if interpolation == "log" and texture_format == "float16":
+        from ..factor.texture import LOG8_FLOOR
+
+        data = np.log(np.maximum(data, LOG8_FLOOR))
     rgba = np.concatenate([data, np.ones((h, w, 1))], axis=2)
     if texture_format == "log8":
         from ..factor.texture import encode_log8
@@ -255,8 +260,8 @@ class Renderer:
         self._meshes[key] = (mesh, gm)
         return gm
 
-    def _texture_2d(self, data: np.ndarray, texture_format: str):
-        return upload_texture_2d(self.device, data, texture_format)
+    def _texture_2d(self, data: np.ndarray, texture_format: str, interpolation: str = "linear"):
+        return upload_texture_2d(self.device, data, texture_format, interpolation)
 
     def _texture_3d(self, table: np.ndarray):
         nh, nd, npd, _ = table.shape
@@ -282,12 +287,12 @@ class Renderer:
             raise InputError(f"cannot render a {type(material).__name__}: use a FactoredBRDF, a "
                              f"LambertMaterial, or tabulate the source (render.materials.tabulate)")
         S, d = self.wgpu.ShaderStage, self.device
-        encoding = shader_encoding(texture_format) if isinstance(material, FactoredBRDF) else "linear"
+        encoding = shader_encoding(material, texture_format)
         # BrdfMaterial (shaders.MATERIAL_STRUCT): alpha, view_bias, light_bias, log2_span[7]
         uni = np.zeros((MATERIAL_UNIFORM_BYTES // 16, 4), np.float32)
         uni[0, :3] = material.alpha
         if encoding == "log8":
-            c = log8_constants(material)
+            c = log8_constants(material, texture_format)
             uni[1, :3], uni[2, :3] = c["view_bias"], c["light_bias"]
             for t, span2 in enumerate(c["span2"]):
                 uni[3 + t, :3] = span2
@@ -299,7 +304,7 @@ class Renderer:
         if isinstance(material, FactoredBRDF):
             sampler = d.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="nearest",
                                        address_mode_u="clamp-to-edge", address_mode_v="clamp-to-edge")
-            textures = [self._texture_2d(t, texture_format) for t in material.textures]
+            textures = [self._texture_2d(t, texture_format, material.interpolation) for t in material.textures]
             dim = "2d"
         elif isinstance(material, TabulatedMaterial):
             sampler = d.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="nearest",
@@ -403,7 +408,10 @@ class Renderer:
         ``target_view`` optionally replaces the display target (it must be ``rgba8unorm``
         of the camera's size; used by the viewer).
         """
-        tf = texture_format or self.texture_format or getattr(material, "storage_8bit", "unorm8")
+        from ..factor.model import FactoredBRDF
+
+        tf = texture_format or self.texture_format or (
+            material.storage_8bit if isinstance(material, FactoredBRDF) else "unorm8")
         if tf not in TEXTURE_FORMATS:
             raise unknown_choice("texture format", tf, TEXTURE_FORMATS)
         t = self._ensure_targets(int(camera.width), int(camera.height))

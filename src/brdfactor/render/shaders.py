@@ -93,15 +93,20 @@ def _sample(lang: str, t: int, map_name: str, shrink: float, proj: str) -> str:
     return f"textureLod(brdf_tex{t}, {st}, 0.0).rgb"
 
 
-def log8_constants(brdf) -> dict:
-    """The log8 decode constants of *brdf* in base 2, folded per shader function:
+def log8_constants(brdf, texture_format: str = "log8") -> dict:
+    """The log decode constants of *brdf* in base 2, folded per shader function:
     ``view_bias``/``light_bias`` (3,) = :math:`\\log_2 e \\sum lo_t` over the factors
     read in ``brdf_view``/``brdf_light``; ``span2`` list of (3,) = :math:`\\log_2 e\\, span_t`
     per texture. Then ``brdf_view = α exp2(view_bias + Σ span2_t u_t)`` and likewise
-    ``brdf_light`` — :func:`brdfactor.factor.texture.encode_log8` with one ``exp2`` per function."""
+    ``brdf_light`` — :func:`brdfactor.factor.texture.encode_log8` with one ``exp2`` per function.
+    For ``texture_format="float16"`` (a log model's half-float textures hold log T itself)
+    the biases are 0 and every span₂ is log₂ e."""
     import numpy as np
 
     log2e = 1.0 / np.log(2.0)
+    if texture_format == "float16":
+        n = brdf.layout.n_textures
+        return {"view_bias": np.zeros(3), "light_bias": np.zeros(3), "span2": [np.full(3, log2e)] * n}
     logs = brdf.log8()
     plan = factor_plan(brdf)
     bias = {k: log2e * sum((logs[it[0]][1] for it in plan[k]), np.zeros(3)) for k in ("view", "light")}
@@ -122,8 +127,8 @@ class UniformLog8:
 class ConstantLog8:
     """log8 constants baked into the shader text (exported shaders)."""
 
-    def __init__(self, brdf, lang: str = "wgsl"):
-        self.c = log8_constants(brdf)
+    def __init__(self, brdf, lang: str = "wgsl", texture_format: str = "log8"):
+        self.c = log8_constants(brdf, texture_format)
         self.v3 = "vec3<f32>" if lang == "wgsl" else "vec3"
 
     def _vec(self, x) -> str:
@@ -186,9 +191,16 @@ def factored_bindings_wgsl(brdf, *, group: int = 1, alpha_uniform: bool = True) 
     return "\n".join(lines) + "\n"
 
 
-def shader_encoding(texture_format: str) -> str:
-    """The shader's texel arithmetic for a renderer texture format."""
-    return "log8" if texture_format == "log8" else "linear"
+def shader_encoding(material, texture_format: str) -> str:
+    """The shader's texel arithmetic for *material* in *texture_format*: ``"log8"`` (decode
+    and exponentiate, :func:`log8_constants`) for a ``"log"`` FactoredBRDF, else ``"linear"``.
+    Raises InputError when the format cannot store the model (``FactoredBRDF.check_format``)."""
+    from ..factor.model import FactoredBRDF
+
+    if not isinstance(material, FactoredBRDF):
+        return "linear"
+    material.check_format(texture_format)
+    return "log8" if material.interpolation == "log" else "linear"
 
 
 def material_wgsl(material, encoding: str = "linear") -> str:
@@ -224,10 +236,10 @@ LOG8_COMMENT = ("// Textures: log8 — 8-bit codes u of log(texel), upload as rg
                 "// the lookup decodes exp(lo + span * u) after filtering (constants below).\n")
 
 
-def standalone_wgsl(brdf, *, group: int = 0, encoding: str = "linear") -> str:
+def standalone_wgsl(brdf, *, group: int = 0, encoding: str = "linear", texture_format: str = "log8") -> str:
     """A drop-in WGSL file: bindings, helpers, and ``brdf_factored(l, v) -> vec3<f32>``
-    with α (and, for ``encoding="log8"``, the decode parameters) baked in as constants
-    (written by :func:`export_wgsl`)."""
+    with α (and, for ``encoding="log8"``, the decode constants of *texture_format*) baked
+    in as constants (written by :func:`brdfactor.render.export.export_wgsl`)."""
     alpha = ", ".join(wgsl_float(a) for a in brdf.alpha)
     head = (f"// Factored BRDF {brdf.name!r}: layout {brdf.layout.name}, maps "
             f"{', '.join(m.spec() for m in brdf.maps)}\n"
@@ -237,7 +249,7 @@ def standalone_wgsl(brdf, *, group: int = 0, encoding: str = "linear") -> str:
             "// Sampler: linear min/mag filtering, clamp-to-edge; textures without mipmaps.\n"
             + (LOG8_COMMENT if encoding == "log8" else "") + "\n")
     body = factored_functions(brdf, alpha_expr=f"vec3<f32>({alpha})", encoding=encoding,
-                              log_params=ConstantLog8(brdf, "wgsl") if encoding == "log8" else None)
+                              log_params=ConstantLog8(brdf, "wgsl", texture_format) if encoding == "log8" else None)
     main = ("\n// f in 1/sr, RGB; 0 when l or v is below the horizon (l.z <= 0 or v.z <= 0).\n"
             "fn brdf_factored(l: vec3<f32>, v: vec3<f32>) -> vec3<f32> {\n"
             "    if (l.z <= 0.0 || v.z <= 0.0) {\n"

@@ -2,23 +2,28 @@
 
     OMP_NUM_THREADS=1 .venv/bin/python -m brdfactor.evaluation.tests.study_best [dense|scattered] [SOURCE...]
 
-Each candidate changes the paper's settings at the same 2048 texels (fast solver: the
-same solution as QMR). ``dense``: an analytic anisotropic GGX and two MERL-like
-materials (Neural-BRDF), 50 000 fit pairs, 20 000 validation pairs. ``scattered``:
-three CURET samples, 5-fold held-out. Prints one JSON line per (source, candidate)
-with the 8-bit and float validation rel RMS, log RMSE and the sphere PSNR.
+Each candidate changes the paper's settings (linear interpolation, unorm8 storage) at
+the same 2048 texels (fast solver: the same solution as QMR); the ``log`` candidates
+switch to log interpolation (log8 storage), ``best`` is ``methods.BEST_OPTIONS``
+itself. ``dense``: an analytic anisotropic GGX, MERL-like materials (Neural-BRDF) and
+RGL materials, 50 000 fit pairs, 20 000 validation pairs. ``scattered``: three CURET
+samples, 5-fold held-out. Prints one JSON line per (source, candidate) with the 8-bit
+(each model's own storage) and float validation rel RMS, log RMSE and the sphere PSNR.
 """
 import json
 import sys
 import time
 
 from brdfactor.evaluation.evaluate import fit_and_evaluate
-from brdfactor.evaluation.methods import Method
+from brdfactor.evaluation.methods import BEST_OPTIONS, Method
 
 BASE = {"layout": "pqp", "map": "parabolic", "resolution": 32, "lam": 0.1, "solver": "fast",
-        "weights": "uniform"}
+        "weights": "uniform", "interpolation": "linear"}
 DENSE = {
     "paper(fast)": {},
+    "log": {"interpolation": "log"},
+    "log+hd": {"interpolation": "log", "layout": "hd"},
+    "best": {k: v for k, v in BEST_OPTIONS.items() if k not in BASE or BASE[k] != v},
     "hd": {"layout": "hd"},
     "concentric": {"map": "concentric"},
     "cosine": {"weights": "cosine"},
@@ -30,6 +35,7 @@ DENSE = {
 SCATTERED = {
     "paper(fast)": {},
     "lam=auto": {"lam": "auto"},
+    "log+lam=auto": {"lam": "auto", "interpolation": "log"},
     "refine=2": {"refine": 2},
     "concentric+refine=2": {"map": "concentric", "refine": 2},
     "auto+refine=2": {"lam": "auto", "refine": 2},
@@ -37,7 +43,9 @@ SCATTERED = {
     "auto+concentric+refine=2+cosine": {"lam": "auto", "map": "concentric", "refine": 2, "weights": "cosine"},
 }
 D = "/work/shared/data"
-SOURCES = {"dense": ["ggx-aniso", f"{D}/merl-nbrdf/gold-paint.h5", f"{D}/merl-nbrdf/blue-fabric.h5"],
+SOURCES = {"dense": ["ggx-aniso"] + [f"{D}/merl-nbrdf/{n}.h5" for n in (
+                       "gold-paint", "blue-fabric", "chrome", "brass", "black-phenolic", "specular-red-phenolic")]
+           + [f"{D}/rgl/{n}_rgb.bsdf" for n in ("chm_mint", "aurora_white", "irid_flake_paint1_fine")],
            "scattered": [f"{D}/curet/abrdf.dat#{n}" for n in (5, 12, 30)]}
 
 if __name__ == "__main__":

@@ -86,7 +86,14 @@ def test_log8_lookups_are_geometric_interpolation_the_linear_system_models():
     lin = np.abs(np.log(linear.eval(wi, wo)[inside] / truth[inside]))
     assert np.median(lin) > 5 * np.median(rel)
     assert fac.storage_8bit == "log8" and linear.storage_8bit == "unorm8"
-    assert fac.storage_bytes(8) == fac.storage_bytes(8, "unorm8") + 2 * 24 == linear.storage_bytes(8) + 48
+    assert fac.storage_bytes(8) == linear.storage_bytes(8) + 2 * 24
+    # a format stores one kind of model: no silent change of model
+    for model, wrong in ((fac, "unorm8"), (linear, "log8")):
+        with pytest.raises(InputError, match="cannot store"):
+            model.eval(wi[:2], wo[:2], quantize=wrong)
+    # float16 of a log model holds log T: the geometric model, to half precision
+    f16 = fac.eval(wi, wo, quantize="float16")[inside]
+    assert np.abs(np.log(f16 / truth[inside])).max() < 0.02
 
 
 def test_unknown_quantisation_lists_the_choices():

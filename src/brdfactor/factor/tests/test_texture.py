@@ -2,7 +2,7 @@
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from brdfactor.factor.texture import bilinear_weights, encode_log8, quantize_srgb8, quantize_unorm8, sample_texture
+from brdfactor.factor.texture import LOG8_MAX_SPAN, bilinear_weights, encode_log8, quantize_srgb8, quantize_unorm8, sample_texture
 
 
 def test_texel_centres_return_texels():
@@ -58,6 +58,19 @@ def test_log8_has_uniform_relative_precision_over_any_range():
     assert np.all(np.abs(np.log(dec[ok] / tex[ok])) <= (span / 510 + 1e-12)[np.nonzero(ok)[2]])
     assert span[2] == 0 and np.allclose(dec[..., 2], 0.3)
     assert np.count_nonzero(quantize_unorm8(tex[..., 0]) == 0) > 30  # what log8 avoids
+    # a zero texel does not coarsen its channel: it is stored at the channel's floor
+    # (LOG8_MAX_SPAN below the maximum) and the others keep their step
+    one = np.exp(rng.uniform(-5.0, 0.0, (8, 8, 3)))
+    zero = one.copy()
+    zero[3, 3] = 0.0
+    c1, lo1, s1 = encode_log8(one)
+    c0, lo0, s0 = encode_log8(zero)
+    assert np.allclose(s0, LOG8_MAX_SPAN) and np.all(s0 < 28)
+    keep = np.ones((8, 8), bool)
+    keep[3, 3] = False
+    dec = np.exp(lo0 + s0 * c0 / 255.0)
+    assert np.all(np.abs(np.log(dec[keep] / one[keep])) <= s0 / 510 + 1e-12)
+    assert np.allclose(dec[3, 3], np.exp(-LOG8_MAX_SPAN) * one.max(axis=(0, 1)))
 
 
 def test_srgb8_quantisation_is_monotone_and_keeps_small_values():

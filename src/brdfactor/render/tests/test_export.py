@@ -31,8 +31,8 @@ def test_wgsl_export_writes_log8_codes_and_their_parameters(tmp_path):
 
     from brdfactor.render.export import export_wgsl
 
-    fac = material()
-    files = export_wgsl(fac, tmp_path, encoding="log8")
+    fac = material(interpolation="log")
+    files = export_wgsl(fac, tmp_path)  # a log model exports log8
     params = json.loads((tmp_path / "log8_params.json").read_text())["textures"]
     for k, (codes, lo, span) in enumerate(fac.log8()):
         name = f"tex{k}_{fac.layout.texture_names[k]}"
@@ -109,8 +109,8 @@ def _validate(path, *extra):
 def test_glsl_export_passes_glslang(tmp_path, layout):
     from brdfactor.render.glsl import export_glsl
 
-    fac = material(layout)
-    files = export_glsl(fac, tmp_path, encoding="log8" if layout in ("pqp", "hd") else "linear")
+    fac = material(layout, interpolation="log" if layout in ("pqp", "hd") else "linear")
+    files = export_glsl(fac, tmp_path)
     assert "brdf_factored.glsl" in files and "example.frag" in files
     frag = tmp_path / "example.frag"
     for flags in ((), ("-V", "-o", str(tmp_path / "x.spv"))):  # OpenGL GLSL and Vulkan GLSL
@@ -148,7 +148,7 @@ def test_exported_glsl_evaluates_the_model(tmp_path, layout, fmt):
     from brdfactor.render.glsl import standalone_glsl
     from brdfactor.render.evaluate import gpu_eval
 
-    fac = material(layout)
+    fac = material(layout, interpolation="log" if fmt == "log8" else "linear")
     lib = re.sub(r"layout\(binding = (\d+)\) uniform sampler2D (brdf_tex\d+);",
                  lambda m: f"layout(set = 0, binding = {int(m.group(1)) + 1}) uniform texture2D {m.group(2)}_t;\n"
                            f"#define {m.group(2)} sampler2D({m.group(2)}_t, brdf_smp)",
@@ -164,6 +164,20 @@ def test_exported_glsl_evaluates_the_model(tmp_path, layout, fmt):
     q = "log8" if fmt == "log8" else 16
     err = np.abs(f - fac.eval(wi, wo, quantize=q))
     assert np.all(err <= product_bound(fac, wi, wo, q, TOL[f"gpu_lookup_{fmt}"]))
+
+
+def test_export_encoding_follows_the_model_and_refuses_the_other(tmp_path):
+    from brdfactor.errors import InputError
+    from brdfactor.render.export import export_encoding, export_wgsl
+
+    log, lin = material("pqp", interpolation="log"), material("pqp")
+    assert export_encoding(log) == "log8" and export_encoding(lin) == "linear"
+    for model, wrong in ((log, "linear"), (lin, "log8")):
+        with pytest.raises(InputError, match="different model"):
+            export_wgsl(model, tmp_path / wrong, encoding=wrong)
+        assert not (tmp_path / wrong).exists()
+    with pytest.raises(InputError, match="PNG"):
+        export_encoding(log, None, formats=("npy",))
 
 
 def test_export_cli(tmp_path, capsys):

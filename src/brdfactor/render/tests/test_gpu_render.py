@@ -80,7 +80,8 @@ def test_gpu_matches_cpu_shading_of_its_gbuffer(renderer, scene, layout, map_nam
 
     mesh, cam, gb = scene
     n_tex = get_layout(layout).n_textures
-    fac = FactoredBRDF([smooth_texture(12 + 8 * k, k) for k in range(n_tex)], [3.0, 2.0, 1.5], layout, map_name)
+    fac = FactoredBRDF([smooth_texture(12 + 8 * k, k) for k in range(n_tex)], [3.0, 2.0, 1.5], layout, map_name,
+                       interpolation="log" if texture_format == "log8" else "linear")
     lights = some_lights(3)
     res = renderer.render(mesh, fac, cam, lights, texture_format=texture_format)
     cpu, _ = cpu_shade(gb, lambda l, v: fac.eval(l, v, quantize=texture_format), cam, lights)
@@ -188,6 +189,30 @@ def test_bad_inputs_are_reported(renderer, scene):
         renderer.render(mesh, object(), cam, some_lights(1))
     with pytest.raises(InputError, match="exposure"):
         renderer.render(mesh, FactoredBRDF([np.ones((4, 4, 3))] * 2, 1.0), cam, some_lights(1), exposure=np.nan)
+    # a separable baseline is not renderable here: the error says so (not "unknown format")
+    from brdfactor.baselines.separable import SeparableBRDF
+    sep = SeparableBRDF([np.ones((4, 4, 3))], [np.ones((4, 4, 3))])
+    with pytest.raises(InputError, match="cannot render"):
+        renderer.render(mesh, sep, cam, some_lights(1))
+    # a format that cannot store the model is refused, naming the ones that can
+    log = FactoredBRDF([np.ones((4, 4, 3))] * 2, 1.0, interpolation="log")
+    with pytest.raises(InputError, match="log8 or float16"):
+        renderer.render(mesh, log, cam, some_lights(1), texture_format="unorm8")
+
+
+def test_default_texture_format_is_the_models_own(scene):
+    """Renderer() stores each factored model in its own 8-bit format: log8 for a log model,
+    unorm8 for a linear one — the same image as asking for that format."""
+    from brdfactor.render.renderer import Renderer
+
+    mesh, cam, _ = scene
+    r = Renderer()
+    lights = some_lights(2)
+    for interp, fmt in (("log", "log8"), ("linear", "unorm8")):
+        fac = FactoredBRDF([smooth_texture(12, 1), smooth_texture(16, 2)], [2.0, 1.5, 1.0], interpolation=interp)
+        assert fac.storage_8bit == fmt
+        np.testing.assert_array_equal(r.render(mesh, fac, cam, lights).image,
+                                      r.render(mesh, fac, cam, lights, texture_format=fmt).image)
 
 
 @pytest.mark.parametrize("layout", ["pqp", "hd"])

@@ -17,10 +17,14 @@ pytestmark = pytest.mark.gpu
 
 def product_bound(fac, wi, wo, quantize, delta):
     """|f_gpu - f_cpu| <= α (Π (T_j + δ) - Π T_j) for lookups T_j each off by <= δ;
-    for log8, lookups of codes off by <= δ: f (exp(Σ_j span_j δ) - 1)."""
-    if quantize == "log8":
-        f = fac.eval(wi, wo, quantize="log8")
-        spans = [span for _, _, span in fac.log8()]
+    for a log model, lookups of codes (log8) off by <= δ: f (exp(Σ_j span_j δ) - 1), and
+    of log T (float16) off by <= δ (|log T| + 1): the same with the range of log T."""
+    if fac.interpolation == "log":
+        f = fac.eval(wi, wo, quantize=quantize)
+        if quantize == "log8":
+            spans = [span for _, _, span in fac.log8()]
+        else:
+            spans = [np.abs(lt).max(axis=(0, 1)) + 1.0 for lt in fac.log_textures()]
         s = sum(spans[t] for _, t in fac.layout.factors)
         return f * np.expm1(s * delta) + 1e-5 * f  # + float32 arithmetic (exp included)
     q = quantize_unorm8 if quantize == 8 else quantize_float16
@@ -36,14 +40,15 @@ def product_bound(fac, wi, wo, quantize, delta):
 
 @pytest.mark.parametrize("layout", sorted(LAYOUTS))
 @pytest.mark.parametrize("map_spec", ["parabolic", "parabolic:shrink=1", "orthographic", "concentric"])
-@pytest.mark.parametrize("texture_format", ["log8", "unorm8", "float16"])
-def test_wgsl_function_is_the_model(layout, map_spec, texture_format):
+@pytest.mark.parametrize("interpolation, texture_format",
+                         [("log", "log8"), ("log", "float16"), ("linear", "unorm8"), ("linear", "float16")])
+def test_wgsl_function_is_the_model(layout, map_spec, interpolation, texture_format):
     gpu_or_skip()
     from brdfactor.render.evaluate import gpu_eval
 
     n_tex = get_layout(layout).n_textures
     fac = FactoredBRDF([smooth_texture(10 + 6 * k, 10 + k) for k in range(n_tex)], [3.0, 2.0, 1.5],
-                       layout, map_spec)
+                       layout, map_spec, interpolation=interpolation)
     wi, wo = sample_pairs(4000, seed=3)
     # include the poles and grazing directions (concentric and d at their singular points)
     wi[:3] = [[0, 0, 1], [0, 0, 1], [1e-3, 0, 1]]
@@ -72,3 +77,9 @@ def test_horizon_rule_and_bound_is_tight_enough():
     other = FactoredBRDF(fac.textures, 1.0, "pqp", "concentric")
     err = np.abs(gpu_eval(fac, wi, wo, texture_format="float16") - other.eval(wi, wo, quantize=16))
     assert np.mean(err > product_bound(other, wi, wo, 16, TOL["gpu_lookup_float16"])) > 0.5
+    # the log8 bound, likewise: it rejects the transposed textures of a log model
+    log = FactoredBRDF(fac.textures, 1.0, "pqp", "parabolic", interpolation="log")
+    wrong = FactoredBRDF([t.transpose(1, 0, 2) for t in fac.textures], 1.0, "pqp", "parabolic",
+                         interpolation="log")
+    err = np.abs(gpu_eval(log, wi, wo) - wrong.eval(wi, wo, quantize="log8"))  # default: log8
+    assert np.mean(err > product_bound(wrong, wi, wo, "log8", TOL["gpu_lookup_log8"])) > 0.5

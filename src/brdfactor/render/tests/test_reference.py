@@ -179,7 +179,7 @@ def test_reference_equals_gpu_shader(layout, fmt):
     gpu_or_skip()
     n_tex = {"pqp": 2, "pqr": 3}[layout]
     fac = FactoredBRDF([smooth_texture(16, s) for s in range(n_tex)], alpha=[0.9, 0.7, 0.5],
-                       layout=layout, maps="parabolic")
+                       layout=layout, maps="parabolic", interpolation="log" if fmt == "log8" else "linear")
     c = Camera(eye=np.array([0.8, 1.2, 2.6]), width=96, height=96, fov_y=45.0)
     mesh = knot(6)
     r = Renderer(texture_format=fmt)
