@@ -74,8 +74,8 @@ SCATTERED_LAM_GRID = (3.0, 10.0, 30.0, 100.0, 300.0)
 #: Overrides of ``best`` for scattered measured sources (CURET): λ by 3-fold CV over
 #: :data:`SCATTERED_LAM_GRID` on the training data only (nested inside the evaluation's
 #: K-fold CV), no layout selection (a nested CV per variant would multiply the cost by the
-#: number of variants), parabolic pqp.
-BEST_SCATTERED = {"lam": "auto", "lam_grid": SCATTERED_LAM_GRID, "cv": 3, "select": None}
+#: number of variants): the hd layout, parabolic maps (see :data:`BEST_EVIDENCE`).
+BEST_SCATTERED = {"lam": "auto", "lam_grid": SCATTERED_LAM_GRID, "cv": 3, "select": None, "layout": "hd"}
 #: The study behind the choices (``evaluation/tests/study_best.py`` reproduces it: 50 000
 #: fit pairs, 20 000 validation pairs, each model in its own 8-bit storage):
 BEST_EVIDENCE = """\
@@ -97,7 +97,12 @@ Selected in the batches (nbrdf 50, rgl 7): hd concentric 0.01 36, hd parabolic 0
   0.1 4, pqp parabolic 0.1 2 / 0.01 1, pqp concentric 0.01 1. lambda below 0.01 changes nothing (hd
   concentric, 3e-4 .. 0.01: gold-paint 0.099 log RMSE throughout, chrome 0.206 -> 0.204, ggx-aniso 0.210 -> 0.208).
 Scattered data (CURET): lambda by 3-fold CV on SCATTERED_LAM_GRID (the default grid's top, 10,
-was still improving on samples 1, 5, 12, 30, 45, 61), pqp parabolic, log interpolation.
+was still improving on samples 1, 5, 12, 30, 45, 61), log interpolation. 5-fold held-out
+rel RMS / log RMSE, pqp -> hd (nmf for reference): #1 0.202/0.224 -> 0.103/0.108 (0.127/0.119),
+#5 0.176/0.209 -> 0.274/0.259 (0.552/0.297), #12 0.130/0.159 -> 0.086/0.100 (0.142/0.146),
+#30 0.096/0.101 -> 0.101/0.100 (0.101/0.108), #45 0.106/0.119 -> 0.085/0.087 (0.102/0.113),
+#61 0.808/0.406 -> 0.606/0.375 (1.17/0.538): hd. Fitting the Shepard interpolant at 50 000
+pairs instead of the measurements (what the separable baselines see) was worse on 5 of 6.
 """
 
 

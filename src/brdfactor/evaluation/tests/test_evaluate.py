@@ -130,4 +130,4 @@ def test_best_options_dense_vs_scattered():
     curet = brdfactor.open_source(f"{shared_path('curet', 'abrdf.dat')}#3")
     sc = best.options_for(curet)
     assert sc["lam"] == "auto" and sc["select"] is None and min(sc["lam_grid"]) > 1
-    assert sc["interpolation"] == "log"
+    assert sc["interpolation"] == "log" and sc["layout"] == "hd"
