@@ -4,29 +4,31 @@ The comparison point is the storage of the 2001 paper's ``pqp`` model at 32×32:
 two textures, :data:`TEXEL_BUDGET` = 2 × 32 × 32 = 2048 texels per colour channel
 (6 KiB at 8 bits per channel). Every method here is fitted within that budget:
 
-=============  =====================================================================
-``paper``      homomorphic factorization as in McCool, Ang & Ahmad 2001:
-               :math:`\alpha\,p(\omega_i)\,q(h)\,p(\omega_o)`, 32×32 parabolic maps,
-               uniform weights, the paper's QMR solver and a **fixed** λ =
-               :data:`PAPER_LAM`. The paper does not state its λ (nor its scaling);
-               0.1 is brdfactor's documented default of the dimensionless λ
-               (:mod:`brdfactor.factor.smoothness`), not a value from the paper.
-``paper-fast`` ``paper`` with the direct (Cholesky) solver: the same system, the same
-               solution to the solvers' tolerance, much faster (used for batches).
-``best``       this project's best settings at the same 2048 texels
-               (:data:`BEST_OPTIONS`, :data:`BEST_SCATTERED`; the study that chose
-               them: :data:`BEST_EVIDENCE`).
-``svd1``       Kautz & McCool 1999: first SVD term, :math:`g(\omega_i)h(\omega_o)`,
-               two 32×32 textures.
-``svd-hd``     the same in their Gram–Schmidt half/difference frame, :math:`g(h)h(d)`.
-``svd-k``      :data:`SVD_TERMS` signed SVD terms at equal storage (16×16 textures).
-``normalized`` Kautz & McCool's normalized decomposition (one positive term, 32×32).
-``nmf``        Lawrence, Rusinkiewicz & Ramamoorthi 2004: :data:`NMF_TERMS`-term
-               non-negative factorization at equal storage (16×16 textures), in (ωi, ωo);
-``nmf-vh``     the same in the paper's own view/half-vector parameterisation (ωo, h);
-``nmf-hd``     the same in the half/difference frame (h, d) — on dense data the
-               strongest of the three (gold-paint sphere PSNR 31.8 dB vs 26.5 and 15.6).
-=============  =====================================================================
+=================  =====================================================================
+``paper``          homomorphic factorization as in McCool, Ang & Ahmad 2001:
+                   :math:`\alpha\,p(\omega_i)\,q(h)\,p(\omega_o)`, 32×32 parabolic maps,
+                   uniform weights, the paper's QMR solver and a **fixed** λ =
+                   :data:`PAPER_LAM`. The paper does not state its λ (nor its scaling);
+                   0.1 is brdfactor's documented default of the dimensionless λ
+                   (:mod:`brdfactor.factor.smoothness`), not a value from the paper.
+``paper-fast``     ``paper`` with the direct (Cholesky) solver: the same system, the same
+                   solution to the solvers' tolerance, much faster (used for batches).
+``best``           this project's best settings at the same 2048 texels
+                   (:data:`BEST_OPTIONS`, :data:`BEST_SCATTERED`; the study that chose
+                   them: :data:`BEST_EVIDENCE`).
+``svd1``           Kautz & McCool 1999: first SVD term, :math:`g(\omega_i)h(\omega_o)`,
+                   two 32×32 textures.
+``svd-hd``         the same in their Gram–Schmidt half/difference frame, :math:`g(h)h(d)`.
+``svd-k``          :data:`SVD_TERMS` signed SVD terms at equal storage (16×16 textures).
+``svd-k-hd``       the same in the half/difference frame.
+``normalized``     Kautz & McCool's normalized decomposition (one positive term, 32×32);
+``normalized-hd``  the same in the half/difference frame.
+``nmf``            Lawrence, Rusinkiewicz & Ramamoorthi 2004: :data:`NMF_TERMS`-term
+                   non-negative factorization at equal storage (16×16 textures), in (ωi, ωo);
+``nmf-vh``         the same in the paper's own view/half-vector parameterisation (ωo, h);
+``nmf-hd``         the same in the half/difference frame (h, d) — on dense data the
+                   strongest of the three (gold-paint sphere PSNR 31.8 dB vs 26.5 and 15.6).
+=================  =====================================================================
 
 Each :class:`Method` has ``fit(source, seed=0) -> BRDFSource``; the model has
 ``texel_count`` and ``storage_bytes(bits)`` and its ``meta["fit_time_s"]``,
@@ -238,8 +240,13 @@ METHODS = {m.name: m for m in (
            "separable", {"baseline": "kautz1999-svd", "terms": 1, "param": "halfdiff"}, _KAUTZ),
     Method("svd-k", f"Kautz–McCool {SVD_TERMS}-term signed SVD in (ωi, ωo) at equal storage (16×16)",
            "separable", {"baseline": "kautz1999-svd", "terms": SVD_TERMS, "param": "wiwo"}, _KAUTZ),
+    Method("svd-k-hd", f"Kautz–McCool {SVD_TERMS}-term signed SVD in the half/difference frame at equal "
+           "storage (16×16)", "separable",
+           {"baseline": "kautz1999-svd", "terms": SVD_TERMS, "param": "halfdiff"}, _KAUTZ),
     Method("normalized", "Kautz–McCool normalized decomposition (one positive term), 32×32",
            "separable", {"baseline": "kautz1999-normalized", "terms": 1, "param": "wiwo"}, _KAUTZ),
+    Method("normalized-hd", "Kautz–McCool normalized decomposition in the half/difference frame, 32×32",
+           "separable", {"baseline": "kautz1999-normalized", "terms": 1, "param": "halfdiff"}, _KAUTZ),
     Method("nmf", f"Lawrence et al. {NMF_TERMS}-term NMF in (ωi, ωo) at equal storage (16×16)",
            "separable", {"baseline": "lawrence2004-nmf", "terms": NMF_TERMS, "param": "wiwo"}, _LAWRENCE),
     Method("nmf-vh", f"Lawrence et al. {NMF_TERMS}-term NMF in their view/half-vector parameterisation "

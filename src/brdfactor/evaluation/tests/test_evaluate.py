@@ -23,7 +23,8 @@ def test_registry_names_and_errors():
     assert METHODS["paper"].options["solver"] == "qmr" and METHODS["paper"].options["weights"] == "uniform"
 
 
-@pytest.mark.parametrize("name", ["svd1", "svd-hd", "svd-k", "normalized", "nmf", "nmf-vh", "nmf-hd"])
+@pytest.mark.parametrize("name", ["svd1", "svd-hd", "svd-k", "svd-k-hd", "normalized", "normalized-hd", "nmf",
+                                  "nmf-vh", "nmf-hd"])
 def test_baselines_fit_at_equal_storage(name):
     model = get_method(name).fit("blinn-phong:n=20", seed=0)
     assert model.texel_count <= TEXEL_BUDGET and model.texel_count >= 0.95 * TEXEL_BUDGET
