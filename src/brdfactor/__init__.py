@@ -14,7 +14,7 @@ Quick start::
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 from .base import AnalyticModel, BRDFSource, SampleSet  # noqa: E402
 from .errors import BRDFactorError, FileFormatError, InputError, SpecError  # noqa: E402
