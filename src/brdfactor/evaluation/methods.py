@@ -224,6 +224,13 @@ _MCCOOL = "McCool, Ang & Ahmad, SIGGRAPH 2001"
 _KAUTZ = "Kautz & McCool, Eurographics Rendering Workshop 1999"
 _LAWRENCE = "Lawrence, Rusinkiewicz & Ramamoorthi, SIGGRAPH 2004"
 
+
+def _separable(name, description, baseline, terms, param, reference) -> Method:
+    """A separable baseline method: *baseline* (registry name) with *terms* in *param*."""
+    return Method(name, description, "separable", {"baseline": baseline, "terms": terms, "param": param},
+                  reference)
+
+
 METHODS = {m.name: m for m in (
     Method("paper", f"homomorphic α·p(ωi)·q(h)·p(ωo), 32×32 parabolic, QMR, uniform weights, λ={PAPER_LAM}",
            "homomorphic", PAPER_OPTIONS, _MCCOOL),
@@ -234,27 +241,25 @@ METHODS = {m.name: m for m in (
            "map (parabolic, concentric) and λ chosen by held-out error; λ by CV for scattered data",
            "homomorphic", BEST_OPTIONS,
            _MCCOOL + " (+ brdfactor: log interpolation, log8 storage, selection, λ by CV)", BEST_SCATTERED),
-    Method("svd1", "Kautz–McCool first SVD term g(ωi)·h(ωo), 2 textures 32×32", "separable",
-           {"baseline": "kautz1999-svd", "terms": 1, "param": "wiwo"}, _KAUTZ),
-    Method("svd-hd", "Kautz–McCool first SVD term in the half/difference frame g(h)·h(d), 32×32",
-           "separable", {"baseline": "kautz1999-svd", "terms": 1, "param": "halfdiff"}, _KAUTZ),
-    Method("svd-k", f"Kautz–McCool {SVD_TERMS}-term signed SVD in (ωi, ωo) at equal storage (16×16)",
-           "separable", {"baseline": "kautz1999-svd", "terms": SVD_TERMS, "param": "wiwo"}, _KAUTZ),
-    Method("svd-k-hd", f"Kautz–McCool {SVD_TERMS}-term signed SVD in the half/difference frame at equal "
-           "storage (16×16)", "separable",
-           {"baseline": "kautz1999-svd", "terms": SVD_TERMS, "param": "halfdiff"}, _KAUTZ),
-    Method("normalized", "Kautz–McCool normalized decomposition (one positive term), 32×32",
-           "separable", {"baseline": "kautz1999-normalized", "terms": 1, "param": "wiwo"}, _KAUTZ),
-    Method("normalized-hd", "Kautz–McCool normalized decomposition in the half/difference frame, 32×32",
-           "separable", {"baseline": "kautz1999-normalized", "terms": 1, "param": "halfdiff"}, _KAUTZ),
-    Method("nmf", f"Lawrence et al. {NMF_TERMS}-term NMF in (ωi, ωo) at equal storage (16×16)",
-           "separable", {"baseline": "lawrence2004-nmf", "terms": NMF_TERMS, "param": "wiwo"}, _LAWRENCE),
-    Method("nmf-vh", f"Lawrence et al. {NMF_TERMS}-term NMF in their view/half-vector parameterisation "
-           "(ωo, h) at equal storage (16×16)", "separable",
-           {"baseline": "lawrence2004-nmf", "terms": NMF_TERMS, "param": "viewhalf"}, _LAWRENCE),
-    Method("nmf-hd", f"{NMF_TERMS}-term NMF in the Gram–Schmidt half/difference frame (h, d) at equal "
-           "storage (16×16): the strongest NMF here on dense data", "separable",
-           {"baseline": "lawrence2004-nmf", "terms": NMF_TERMS, "param": "halfdiff"}, _LAWRENCE),
+    _separable("svd1", "Kautz–McCool first SVD term g(ωi)·h(ωo), 2 textures 32×32",
+               "kautz1999-svd", 1, "wiwo", _KAUTZ),
+    _separable("svd-hd", "Kautz–McCool first SVD term in the half/difference frame g(h)·h(d), 32×32",
+               "kautz1999-svd", 1, "halfdiff", _KAUTZ),
+    _separable("svd-k", f"Kautz–McCool {SVD_TERMS}-term signed SVD in (ωi, ωo) at equal storage (16×16)",
+               "kautz1999-svd", SVD_TERMS, "wiwo", _KAUTZ),
+    _separable("svd-k-hd", f"Kautz–McCool {SVD_TERMS}-term signed SVD in the half/difference frame at "
+               "equal storage (16×16)", "kautz1999-svd", SVD_TERMS, "halfdiff", _KAUTZ),
+    _separable("normalized", "Kautz–McCool normalized decomposition (one positive term), 32×32",
+               "kautz1999-normalized", 1, "wiwo", _KAUTZ),
+    _separable("normalized-hd", "Kautz–McCool normalized decomposition in the half/difference frame, 32×32",
+               "kautz1999-normalized", 1, "halfdiff", _KAUTZ),
+    _separable("nmf", f"Lawrence et al. {NMF_TERMS}-term NMF in (ωi, ωo) at equal storage (16×16)",
+               "lawrence2004-nmf", NMF_TERMS, "wiwo", _LAWRENCE),
+    _separable("nmf-vh", f"Lawrence et al. {NMF_TERMS}-term NMF in their view/half-vector parameterisation "
+               "(ωo, h) at equal storage (16×16)", "lawrence2004-nmf", NMF_TERMS, "viewhalf", _LAWRENCE),
+    _separable("nmf-hd", f"{NMF_TERMS}-term NMF in the Gram–Schmidt half/difference frame (h, d) at equal "
+               "storage (16×16): the strongest NMF here on dense data", "lawrence2004-nmf", NMF_TERMS,
+               "halfdiff", _LAWRENCE),
 )}
 
 #: the methods of a default comparison

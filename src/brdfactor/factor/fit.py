@@ -65,7 +65,7 @@ from ..base.source import BRDFSource, SampleSet
 from ..directions.sampling import sample_pairs
 from ..errors import FitError, InputError, unknown_choice
 from .metrics import errors as error_metrics
-from .model import FactoredBRDF
+from .model import INTERPOLATIONS, FactoredBRDF
 from .smoothness import Regulariser
 from .solvers.base import get_solver
 from .system import Problem, Samples
@@ -320,7 +320,6 @@ def fit(source, *, layout="pqp", map="parabolic", resolution=32, lam=0.1, solver
         raise InputError(f"lam must be a number >= 0 or 'auto', got {lam!r}")
     if interpolation is None:
         interpolation = "linear" if refine else "log"
-    from .model import INTERPOLATIONS
     if interpolation not in INTERPOLATIONS:
         raise unknown_choice("interpolation", interpolation, INTERPOLATIONS)
     if refine and interpolation == "log":

@@ -170,7 +170,7 @@ class FactoredBRDF(BRDFSource):
             the GPU filters them (module docstring): what the renderer computes. The
             format must store this model's interpolation (:meth:`check_format`).
         """
-        if encoding_name(quantize) is None:
+        if quantize in (None, "none", "float32", "float64"):
             return super().eval(wi, wo, check=check)
         enc = self.check_format(quantize)
         if enc == "log8":

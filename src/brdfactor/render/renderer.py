@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, unknown_choice
+from ..factor.model import FactoredBRDF
 from .materials import LambertMaterial, TabulatedMaterial
 from .scene import Camera, GBuffer, Light
 
@@ -280,7 +281,6 @@ class Renderer:
         hit = self._materials.get(key)
         if hit is not None and hit[0] is material:
             return hit[1]
-        from ..factor.model import FactoredBRDF
         from .shaders import ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, log8_constants, material_key, shader_encoding
 
         if not isinstance(material, (FactoredBRDF, LambertMaterial, TabulatedMaterial)):
@@ -408,8 +408,6 @@ class Renderer:
         ``target_view`` optionally replaces the display target (it must be ``rgba8unorm``
         of the camera's size; used by the viewer).
         """
-        from ..factor.model import FactoredBRDF
-
         tf = texture_format or self.texture_format or (
             material.storage_8bit if isinstance(material, FactoredBRDF) else "unorm8")
         if tf not in TEXTURE_FORMATS:
