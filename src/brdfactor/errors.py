@@ -46,7 +46,17 @@ class FitError(BRDFactorError, RuntimeError):
     """A factorization that cannot be done with the given data (e.g. no valid sample)."""
 
 
-def unknown_choice(kind: str, name: str, valid) -> SpecError:
+class UnknownChoiceError(SpecError, KeyError):
+    """An unknown registry name; the message lists the valid choices.
+
+    Also a ``KeyError``, so a :class:`~brdfactor.base.registry.Registry` behaves as a mapping.
+    """
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+def unknown_choice(kind: str, name: str, valid) -> UnknownChoiceError:
     """Build the error for an unknown registry name, listing the valid choices."""
-    valid = sorted(valid)
-    return SpecError(f"unknown {kind} {name!r}; valid choices: {', '.join(valid)}")
+    valid = sorted(str(v) for v in valid)
+    return UnknownChoiceError(f"unknown {kind} {name!r}; valid choices: {', '.join(valid)}")

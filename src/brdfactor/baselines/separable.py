@@ -214,7 +214,7 @@ class SeparableBRDF(BRDFSource):
     # -- file --
     def save(self, path):
         """Write this model to an ``.npz`` file, atomically; returns the path."""
-        from ..factor.io import to_jsonable
+        from .._json import to_jsonable
         savez_atomic(path, format=np.array(FORMAT), version=np.array(VERSION, dtype=np.int64),
                      g=self.g, h=self.h, param=np.array(self.param.name),
                      maps=np.array([m.spec() for m in self.maps]), name=np.array(self.name),

@@ -24,7 +24,7 @@ def register(sub):
 
 def describe(spec) -> dict:
     """The JSON-able description ``brdfactor info`` prints."""
-    from ..factor.io import to_jsonable
+    from .._json import to_jsonable
     from ..factor.model import FactoredBRDF
     from ..registry import detect_format, open_source
 

@@ -270,13 +270,10 @@ def _fmt(x, nd=2):
     return "inf" if x == float("inf") else f"{x:.{nd}f}"
 
 
-def _json_safe(d):
-    return {k: ("inf" if isinstance(v, float) and math.isinf(v) else v) for k, v in d.items()}
-
-
 def _write_all(outputs: dict):
     """Write every output (each atomically), after all of them were computed."""
     from .._io import write_text_atomic
+    from .._json import to_jsonable
     from ..render.images import write_hdr, write_png
 
     for path, (kind, data) in outputs.items():
@@ -285,4 +282,4 @@ def _write_all(outputs: dict):
         elif kind == "hdr":
             write_hdr(path, data)
         else:
-            write_text_atomic(path, json.dumps(_json_safe(data), indent=2) + "\n")
+            write_text_atomic(path, json.dumps(to_jsonable(data), indent=2) + "\n")

@@ -183,7 +183,7 @@ def run_task(material: dict, method: str, outdir: str, options: dict) -> dict:
     Runs on a Dask worker (or in-process); never raises for a failing material:
     returns ``{"status": "ok" | "error" | "skipped", ...}``.
     """
-    from ..factor.io import to_jsonable
+    from .._json import to_jsonable
     from .evaluate import fit_and_evaluate
 
     if options.get("limit_threads", True):
@@ -407,7 +407,7 @@ def to_csv(records) -> str:
 
 def collect(outdir, materials=None, methods=None) -> dict:
     """Write OUTDIR/results.json, results.csv and summary.md from the task files."""
-    from ..factor.io import to_jsonable
+    from .._json import to_jsonable
     from .tables import summary_markdown
 
     out = Path(outdir)

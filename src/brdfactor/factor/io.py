@@ -58,8 +58,10 @@ import numpy as np
 
 from .. import __version__
 from .._io import write_bytes_atomic
+from .._json import to_jsonable
 from ..errors import BRDFactorError, FileFormatError, InputError
-from .layout import LAYOUTS, Layout
+from .layout import Layout
+from .layouts import LAYOUTS
 from .maps import ParabolicMap, get_map
 from .model import FactoredBRDF
 
@@ -75,27 +77,6 @@ ENCODINGS = ("raw", "zlib")
 
 
 # --------------------------------------------------------------------------- save
-def to_jsonable(obj):
-    """*obj* as plain JSON data (see the module docstring)."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return to_jsonable(obj.item())
-    if isinstance(obj, bool) or obj is None or isinstance(obj, (int, str)):
-        return obj
-    if isinstance(obj, float):
-        if math.isfinite(obj):
-            return obj
-        return "NaN" if math.isnan(obj) else ("Infinity" if obj > 0 else "-Infinity")
-    if isinstance(obj, os.PathLike):
-        return os.fspath(obj)
-    return str(obj)
-
-
 def _check_model(fac: FactoredBRDF) -> None:
     if not isinstance(fac, FactoredBRDF):
         raise InputError(f"expected a FactoredBRDF, got {type(fac).__name__}")

@@ -11,17 +11,12 @@ with :math:`m_t` the hemisphere map of texture *t*. Projections:
 ``h``   the half vector :math:`h = (\omega_i + \omega_o)/\|\omega_i + \omega_o\|`;
 ``d``   the Rusinkiewicz difference vector (:math:`\omega_i` in the frame of h).
 
-Built-in layouts (:data:`LAYOUTS`):
-
-``pqp``   p(ωi)·q(h)·p(ωo) — the 2001 paper's reciprocal layout (default);
-``pqr``   p(ωi)·q(h)·r(ωo) — separate maps, for non-reciprocal data;
-``hd``    q(h)·r(d) — half/difference factorization;
-``pqpd``  p(ωi)·q(h)·p(ωo)·r(d) — four factors, three maps;
-``pp``    p(ωi)·p(ωo) — a separable, reciprocal two-factor model.
+This module is the interface; the layouts themselves are registered in
+:data:`brdfactor.factor.layouts.LAYOUTS` (one module per family, by discovery).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -57,11 +52,14 @@ class Layout:
         ``(projection, texture index)`` per factor, in product order.
     texture_names : tuple of str
         One name per texture ("p", "q", ...).
+    description : str
+        One line for help texts (not part of the layout's identity or of files).
     """
 
     name: str
     factors: tuple
     texture_names: tuple
+    description: str = field(default="", compare=False)
 
     def __post_init__(self):
         used = sorted({t for _, t in self.factors})
@@ -93,21 +91,3 @@ class Layout:
     @classmethod
     def from_dict(cls, d: dict) -> "Layout":
         return cls(d["name"], tuple((str(p), int(t)) for p, t in d["factors"]), tuple(d["texture_names"]))
-
-
-LAYOUTS = {
-    "pqp": Layout("pqp", (("wi", 0), ("h", 1), ("wo", 0)), ("p", "q")),
-    "pqr": Layout("pqr", (("wi", 0), ("h", 1), ("wo", 2)), ("p", "q", "r")),
-    "hd": Layout("hd", (("h", 0), ("d", 1)), ("q", "r")),
-    "pqpd": Layout("pqpd", (("wi", 0), ("h", 1), ("wo", 0), ("d", 2)), ("p", "q", "r")),
-    "pp": Layout("pp", (("wi", 0), ("wo", 0)), ("p",)),
-}
-
-
-def get_layout(spec) -> Layout:
-    """A layout by name (see :data:`LAYOUTS`) or a :class:`Layout` itself."""
-    if isinstance(spec, Layout):
-        return spec
-    if spec not in LAYOUTS:
-        raise unknown_choice("layout", spec, LAYOUTS)
-    return LAYOUTS[spec]

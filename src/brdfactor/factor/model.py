@@ -38,7 +38,8 @@ import numpy as np
 from ..base.source import BRDFSource
 from ..directions.spherical import half_vector
 from ..errors import InputError
-from .layout import Layout, get_layout, project
+from .layout import Layout, project
+from .layouts import get_layout
 from .maps import get_map
 from .texture import LOG8_FLOOR, bilinear_weights, encode_log8, quantize_float16, quantize_unorm8
 

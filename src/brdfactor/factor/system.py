@@ -26,7 +26,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..directions.spherical import half_vector
-from .layout import Layout, get_layout, project
+from .layout import Layout, project
+from .layouts import get_layout
 from .maps import get_map
 from .texture import bilinear_taps_into
 

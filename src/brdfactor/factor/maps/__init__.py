@@ -1,17 +1,27 @@
 """Hemisphere maps: unit direction <-> texture coordinates (s, t) in [0, 1]².
 
-Select by name with :func:`get_map` (``"parabolic"``, ``"orthographic"``, ``"concentric"``).
+Every module of this package that lists classes in ``MAPS`` registers them in
+:data:`MAPS` (a :class:`~brdfactor.base.registry.Registry`, name -> class); select one
+with :func:`get_map` (``"parabolic"``, ``"orthographic"``, ``"concentric"``, or a spec
+with parameters, ``"parabolic:shrink=1"``). A new map is one new module here: a
+:class:`HemisphereMap` subclass with its Python map and its shader twins
+(see :mod:`.base`).
+
+>>> get_map("parabolic").forward([[0.0, 0.0, 1.0]])
+array([[0.5, 0.5]])
 """
 from __future__ import annotations
 
-from ...errors import unknown_choice
+from ...base.registry import Registry
+from ...errors import SpecError
 from .base import HemisphereMap
 from .concentric import ConcentricMap
 from .orthographic import OrthographicMap
 from .parabolic import ParabolicMap
 
-#: name -> class
-MAPS = {cls.map_name: cls for cls in (ParabolicMap, OrthographicMap, ConcentricMap)}
+#: name -> map class, discovered from the modules of this package
+MAPS = Registry("map", discover=(__name__, "MAPS"),
+                describe=lambda cls: (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else "")
 
 
 def get_map(spec) -> HemisphereMap:
@@ -19,13 +29,18 @@ def get_map(spec) -> HemisphereMap:
     if isinstance(spec, HemisphereMap):
         return spec
     name, _, rest = str(spec).partition(":")
-    if name not in MAPS:
-        raise unknown_choice("map", name, MAPS)
+    cls = MAPS[name]
     kw = {}
     for item in filter(None, rest.split(",")):
         k, _, v = item.partition("=")
-        kw[k.strip()] = float(v)
-    return MAPS[name](**kw)
+        try:
+            kw[k.strip()] = float(v)
+        except ValueError:
+            raise SpecError(f"map spec {spec!r}: {k.strip()} must be a number, got {v!r}") from None
+    try:
+        return cls(**kw)
+    except TypeError:
+        raise SpecError(f"map spec {spec!r}: unknown parameter (a {name} map takes shrink)") from None
 
 
 __all__ = ["HemisphereMap", "ParabolicMap", "OrthographicMap", "ConcentricMap", "MAPS", "get_map"]

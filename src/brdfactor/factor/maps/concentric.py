@@ -70,3 +70,7 @@ class ConcentricMap(HemisphereMap):
 
     def _square_jacobian(self, ab):
         return np.full(ab.shape[0], np.pi / 2)
+
+
+#: registered by discovery (:data:`brdfactor.factor.maps.MAPS`)
+MAPS = (ConcentricMap,)

@@ -36,3 +36,7 @@ class OrthographicMap(HemisphereMap):
         r2 = np.einsum("ij,ij->i", ab, ab)
         z = np.sqrt(np.clip(1.0 - r2, 0.0, 1.0))
         return 1.0 / np.maximum(z, 1e-3)
+
+
+#: registered by discovery (:data:`brdfactor.factor.maps.MAPS`)
+MAPS = (OrthographicMap,)

@@ -32,3 +32,7 @@ class ParabolicMap(HemisphereMap):
     def _square_jacobian(self, ab):
         r2 = np.einsum("ij,ij->i", ab, ab)
         return 4.0 / (1.0 + r2) ** 2
+
+
+#: registered by discovery (:data:`brdfactor.factor.maps.MAPS`)
+MAPS = (ParabolicMap,)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..._json import to_jsonable
 from ...errors import unknown_choice
 
 #: name -> module (within brdfactor.factor.solvers)
@@ -53,19 +54,7 @@ class SolveResult:
         return {"solver": self.solver, "iterations": [int(i) for i in self.iterations],
                 "residual": [float(r) for r in self.residual],
                 "converged": [bool(c) for c in self.converged], "time_s": float(self.time_s),
-                "info": _jsonable(self.info)}
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    return obj
+                "info": to_jsonable(self.info)}
 
 
 def get_solver(name: str):

@@ -21,7 +21,7 @@ from brdfactor.registry import detect_format, open_source
 
 def _model(layout="pqp", maps="parabolic", seed=0, shapes=((16, 16), (24, 20), (8, 12))):
     rng = np.random.default_rng(seed)
-    from brdfactor.factor.layout import get_layout
+    from brdfactor.factor.layouts import get_layout
     n = get_layout(layout).n_textures
     tex = [np.exp(rng.normal(size=(h, w, 3))) for h, w in shapes[:n]]
     meta = {"lam": 0.125, "solver": "lsqr", "errors": {"rel_rms": 0.031, "per_channel": [0.1, 0.2, 0.3]},

@@ -39,7 +39,7 @@ def test_cpu_render_and_compare(tmp_path, lambert_bfac, capsys):
         assert (tmp_path / "r" / f"out{suffix}").is_file()
     assert (tmp_path / "r" / "out.pfm").is_file()
     m = json.loads((tmp_path / "r" / "out_metrics.json").read_text())
-    assert m["psnr"] == "inf" or m["psnr"] > 200      # the factored Lambertian is the Lambertian
+    assert m["psnr"] == "Infinity" or m["psnr"] > 200     # the factored Lambertian is the Lambertian
     assert m["flip"] == 0.0 and m["covered_pixels"] > 300
     printed = capsys.readouterr().out
     assert "PSNR" in printed and "FLIP" in printed
