@@ -14,33 +14,16 @@ Quick start::
 """
 from __future__ import annotations
 
-__version__ = "0.2.0"
+from ._version import __version__  # noqa: E402
 
 from .base import AnalyticModel, BRDFSource, SampleSet  # noqa: E402
 from .errors import BRDFactorError, FileFormatError, InputError, SpecError  # noqa: E402
 from .registry import formats, make_model, models, open_source  # noqa: E402
-
-
-def __getattr__(name):
-    # heavy parts load lazily
-    if name == "fit":
-        from .factor.fit import fit
-        return fit
-    if name == "FactoredBRDF":
-        from .factor.model import FactoredBRDF
-        return FactoredBRDF
-    if name == "write_merl":
-        from .formats.merl2003 import write_merl
-        return write_merl
-    if name == "write_samples_npz":
-        from .formats.scattered import write_samples_npz
-        return write_samples_npz
-    if name == "load_factored":
-        from .factor.io import load
-        return load
-    raise AttributeError(f"module 'brdfactor' has no attribute {name!r}")
+from .api import FactoredBRDF, FitConfig, fit, load_factored  # noqa: E402
+from .formats.merl2003 import write_merl  # noqa: E402
+from .formats.scattered import write_samples_npz  # noqa: E402
 
 
 __all__ = ["AnalyticModel", "BRDFSource", "SampleSet", "BRDFactorError", "FileFormatError",
            "InputError", "SpecError", "open_source", "formats", "models", "make_model",
-           "fit", "FactoredBRDF", "load_factored", "write_merl", "write_samples_npz", "__version__"]
+           "fit", "FitConfig", "FactoredBRDF", "load_factored", "write_merl", "write_samples_npz", "__version__"]

@@ -22,10 +22,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._progress import progress_bar
 from ..errors import InputError
 
 #: tolerance on | |w| - 1 | accepted as "unit"
 UNIT_TOL = 1e-4
+#: measured data with fewer samples than this are *scattered*: fitted and validated on
+#: the measurements themselves (K-fold held out), not on fresh pairs
+SCATTERED_MAX = 50_000
+#: pairs per call of :func:`eval_chunked`
+EVAL_CHUNK = 1 << 17
 
 
 def check_directions(wi, wo=None, *, where: str = "directions"):
@@ -211,3 +217,26 @@ class BRDFSource(abc.ABC):
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r}>"
+
+
+def is_scattered(source) -> bool:
+    """True for measured sources with few, scattered measurements (fewer than
+    :data:`SCATTERED_MAX`: fitted and validated on them); False for analytic sources and
+    for sources whose ``eval`` stands for a dense measurement (``sample_fit`` False, RGL)."""
+    if not getattr(source, "measured", False) or not getattr(source, "sample_fit", True):
+        return False
+    ss = source.samples()
+    return ss is not None and len(ss) < SCATTERED_MAX
+
+
+def eval_chunked(source, wi: np.ndarray, wo: np.ndarray, progress: bool = False,
+                 desc: str = "evaluating source") -> np.ndarray:
+    """``source.eval(wi, wo)`` in chunks of :data:`EVAL_CHUNK` pairs (bounded memory), with
+    a progress bar over more than 100,000 pairs when *progress*; returns ``(N, 3)``."""
+    n = wi.shape[0]
+    out = np.empty((n, 3))
+    with progress_bar(progress and n > 100_000, n, desc) as bar:
+        for s in range(0, n, EVAL_CHUNK):
+            out[s:s + EVAL_CHUNK] = source.eval(wi[s:s + EVAL_CHUNK], wo[s:s + EVAL_CHUNK], check=False)
+            bar.update(min(EVAL_CHUNK, n - s))
+    return out

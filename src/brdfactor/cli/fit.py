@@ -1,5 +1,26 @@
-"""``brdfactor fit SOURCE -o FILE``: homomorphic factorization of a BRDF into texture maps."""
+"""``brdfactor fit SOURCE -o FILE``: homomorphic factorization of a BRDF into texture maps.
+
+The options are the fields of :class:`~brdfactor.factor.config.FitConfig` (help texts and
+valid choices come from it and from the registries), so they cannot go stale.
+"""
 from __future__ import annotations
+
+import argparse
+
+from ..api import fit
+from ..factor.config import FitConfig, cli_options
+from ..factor.io import save
+
+EXAMPLES = """\
+examples:
+  brdfactor fit satin -o satin.bfac --resolution 32 --lam 0.1
+  brdfactor fit ../shared/data/curet/abrdf.dat#5 -o leather.bfac --layout hd --lam auto --cv 5
+  brdfactor fit ggx:alpha=0.2 -o ggx.bfac --interpolation linear --refine 2
+"""
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
 
 
 def register(sub):
@@ -7,79 +28,49 @@ def register(sub):
         "fit", help="factor a BRDF into positive texture maps (McCool, Ang & Ahmad 2001)",
         description="Fit f(wi, wo) ~ alpha * prod_j T_j(pi_j(wi, wo)) by least squares in log space "
                     "(smoothness-regularised), and save the factored BRDF. Measured sources are fitted "
-                    "to their measurements; analytic ones to random direction pairs.")
+                    "to their measurements; analytic ones to random direction pairs.",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", help="file, PATH#MEMBER, or MODEL:param=value,...")
-    p.add_argument("-o", "--output", required=True, metavar="FILE", help="output factor file (.bfac)")
-    p.add_argument("--layout", default="pqp", help="factor layout: pqp (default), pqr, hd, pqpd, pp")
-    p.add_argument("--map", default="parabolic", help="hemisphere map: parabolic (default), concentric, "
-                                                       "orthographic; NAME:shrink=S")
-    p.add_argument("--resolution", default="32", metavar="R[,R2...]",
-                   help="texture size (square), or one per texture separated by commas (default 32)")
-    p.add_argument("--lam", default="0.1", metavar="LAM|auto",
-                   help="dimensionless smoothness weight, or 'auto' for CV selection (default 0.1)")
-    p.add_argument("--solver", default="fast", help="fast (default), qmr (the paper's), lsmr")
-    p.add_argument("--samples", type=int, default=None, metavar="N",
-                   help="fit N random direction pairs evaluated from the source "
-                        "(default: the measurements, or 200000 pairs for analytic sources)")
-    p.add_argument("--weights", default="uniform", help="uniform (default), solid-angle, cosine")
-    p.add_argument("--cv", type=int, default=None, metavar="K", help="report K-fold cross-validation errors")
-    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same output)")
-    p.add_argument("--invalid", default="mask", help="mask (default) or floor zero/negative/NaN values")
-    p.add_argument("--validation", type=int, default=100_000, metavar="N",
-                   help="fresh random pairs for the validation error (0: none)")
-    p.add_argument("--interpolation", choices=["log", "linear"], default=None,
-                   help="lookup interpolation of the model: log (default; geometric, exactly the model "
-                        "the linear system solves, stored as log8 textures) or linear (the 2001 paper's "
-                        "filtering of texel values, stored as unorm8; the default with --refine)")
-    p.add_argument("--refine", type=int, default=0, metavar="K",
-                   help="with --interpolation linear: Gauss-Newton steps fitting the product of linear "
-                        "lookups instead of the log-linear surrogate (2 is usually enough)")
+    p.add_argument("-o", "--output", "--out", dest="output", required=True, metavar="FILE",
+                   help="output factor file (.bfac)")
+    for f, meta in cli_options():
+        choices = meta["choices"]() if meta["choices"] else None
+        default = "auto by --refine" if f.name == "interpolation" else f.default
+        text = meta["help"]
+        metavar = meta["metavar"] or ("{" + ",".join(choices) + "}" if choices else f.name.upper())
+        if choices and meta["metavar"]:
+            text += f"; one of: {', '.join(choices)}"
+        if default is not None:
+            text += f" (default {default})"
+        # parsed (and validated) by FitConfig in run(): errors are one clean line, exit 2
+        p.add_argument(_flag(f.name), dest=f.name, default=None, metavar=metavar, help=text)
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
 
-def _resolution(text: str):
-    from ..errors import InputError
-
-    try:
-        vals = [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"--resolution must be integers, got {text!r}") from None
-    if not vals or any(v < 2 for v in vals):
-        raise InputError(f"--resolution must be >= 2, got {text!r}")
-    return vals[0] if len(vals) == 1 else vals
-
-
-def _lam(text: str):
-    from ..errors import InputError
-
-    if text == "auto":
-        return "auto"
-    try:
-        v = float(text)
-    except ValueError:
-        raise InputError(f"--lam must be a number or 'auto', got {text!r}") from None
-    if not v >= 0:
-        raise InputError(f"--lam must be >= 0, got {text!r}")
-    return v
+def config_from_args(args) -> FitConfig:
+    """The :class:`FitConfig` of parsed ``brdfactor fit`` arguments (unset options: defaults)."""
+    given = {}
+    for f, meta in cli_options():
+        text = getattr(args, f.name, None)
+        if text is not None:
+            given[f.name] = meta["parse"](text)
+    return FitConfig(**given)
 
 
 def summary(fac) -> str:
-    """Human-readable summary of a fit's meta."""
-    m = fac.meta
-    err = m.get("errors", {})
+    """Human-readable summary of a fit's :class:`~brdfactor.factor.report.FitReport`."""
+    r = fac.report
     names = fac.layout.texture_names
-    sizes = ", ".join(f"{nm} {r[0]}x{r[1]}" for nm, r in zip(names, m.get("resolutions", [])))
-    maps = sorted(set(m.get("maps", [])))
-    lines = [f"{m.get('source')}: layout {m.get('layout')} ({sizes}), map {', '.join(maps)}, "
-             f"lambda {m.get('lam'):.3g}, solver {m.get('solver')}, {m.get('samples')} samples "
-             f"({m.get('origin')}), weights {m.get('weights')}, interpolation "
-             f"{m.get('interpolation', fac.interpolation)} ({fac.storage_8bit} at 8 bits)"]
-    ic = m.get("invalid_counts", {})
+    sizes = ", ".join(f"{nm} {h}x{w}" for nm, (h, w) in zip(names, r.resolutions))
+    lines = [f"{r.source}: layout {r.layout} ({sizes}), map {', '.join(sorted(set(r.maps)))}, "
+             f"lambda {r.lam:.3g}, solver {r.solver}, {r.samples} samples ({r.origin}), weights {r.weights}, "
+             f"interpolation {r.interpolation} ({fac.storage_8bit} at 8 bits)"]
+    ic = r.invalid_counts
     lines.append(f"  invalid values: {ic.get('invalid_total', 0)} (nan {ic.get('nan', 0)}, negative "
-                 f"{ic.get('negative', 0)}, zero {ic.get('zero', 0)}) -> {m.get('invalid')}")
+                 f"{ic.get('negative', 0)}, zero {ic.get('zero', 0)}) -> {r.invalid}")
     for where in ("fit", "validation"):
-        e = err.get(where)
+        e = r.errors.get(where)
         if not e:
             continue
         for q in ("float", "8bit"):
@@ -89,13 +80,13 @@ def summary(fac) -> str:
                              f"  cos RMSE {x.get('cos_rmse', float('nan')):.4g}  max rel {x['max_rel']:.4g}")
         if "kind" in e:
             lines.append(f"  ({where}: {e['kind']})")
-    s = m.get("solve", {})
-    t = m.get("times", {})
+    s, t = r.solve, r.times
     lines.append(f"  solve: iterations {s.get('iterations')}, residual "
-                 f"{', '.join(f'{r:.2g}' for r in s.get('residual', []))}, converged {s.get('converged')}")
-    if m.get("refine"):
-        lines.append(f"  Gauss-Newton refinement: {m['refine']} step(s), objective per channel "
-                     f"{[round(o[-1], 6) for o in s.get('info', {}).get('gauss_newton', {}).get('objective', [])]}")
+                 f"{', '.join(f'{v:.2g}' for v in s.get('residual', []))}, converged {s.get('converged')}")
+    if r.refine:
+        objective = s.get("info", {}).get("gauss_newton", {}).get("objective", [])
+        lines.append(f"  Gauss-Newton refinement: {r.refine} step(s), objective per channel "
+                     f"{[round(o[-1], 6) for o in objective]}")
     lines.append(f"  time: samples {t.get('samples_s', 0):.2f} s, solve {t.get('solve_s', 0):.2f} s, "
                  f"total {t.get('total_s', 0):.2f} s")
     lines.append(f"  alpha (RGB): {', '.join(f'{a:.6g}' for a in fac.alpha)}")
@@ -103,13 +94,8 @@ def summary(fac) -> str:
 
 
 def run(args) -> int:
-    from ..factor.fit import fit
-    from ..factor.io import save
-
-    fac = fit(args.source, layout=args.layout, map=args.map, resolution=_resolution(args.resolution),
-              lam=_lam(args.lam), solver=args.solver, samples=args.samples, weights=args.weights,
-              cv=args.cv, seed=args.seed, invalid=args.invalid, validation=args.validation,
-              refine=args.refine, interpolation=args.interpolation, progress=not args.no_progress)
+    config = config_from_args(args)
+    fac = fit(args.source, config, progress=not args.no_progress)
     path = save(fac, args.output)
     print(summary(fac))
     print(f"wrote {path}")

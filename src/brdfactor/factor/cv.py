@@ -18,7 +18,8 @@ import numpy as np
 from ..errors import FitError
 from .metrics import errors
 from .smoothness import Regulariser
-from .system import normal_equations
+from .solvers.fast import solve_normal
+from .system import normal_equations, observed_unknowns
 
 #: default λ grid of lam="auto"
 LAM_GRID = tuple(float(v) for v in np.logspace(-4, 3, 15))
@@ -53,8 +54,6 @@ def cross_validate(problem, data, lams, k: int, seed, build, progress=None) -> d
     dict with ``lams``, ``log_rmse`` and ``rel_rms`` (one per λ), ``errors`` (the full
     metrics per λ) and ``k``.
     """
-    from .solvers.fast import solve_normal
-
     lams = [float(v) for v in lams]
     preds = [[] for _ in lams]
     refs, valids, wis, wos = [], [], [], []
@@ -64,7 +63,7 @@ def cross_validate(problem, data, lams, k: int, seed, build, progress=None) -> d
         if not np.all(tr.weight_total > 0):
             raise FitError("a cross-validation fold has no valid training sample in some channel")
         ne = normal_equations(problem, tr)
-        observed = np.diag(ne.G) > 0
+        observed = observed_unknowns(ne)
         te = data.subset(test)
         for li, lam in enumerate(lams):
             reg = Regulariser(problem, lam, float(np.mean(tr.weight_total)))

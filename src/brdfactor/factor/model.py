@@ -24,7 +24,7 @@ Stored textures (``eval(..., quantize=)``, the renderer's ``texture_format``):
             exponentiated: geometric interpolation, uniform relative precision (the
             8-bit storage of ``"log"`` models, :attr:`FactoredBRDF.storage_8bit`)
 
-A format stores one kind of model (:data:`FORMATS`): ``unorm8`` only linear models,
+A format stores one kind of model (:data:`STORAGE_FORMATS`): ``unorm8`` only linear models,
 ``log8`` only log ones; asking for the other is an error, not a silent change of model.
 ``float16`` half floats (``rgba16float``); ``16`` too: of the texel values for a
             ``"linear"`` model, of :math:`\log T` for a ``"log"`` one (filtered, then
@@ -37,10 +37,12 @@ import numpy as np
 
 from ..base.source import BRDFSource
 from ..directions.spherical import half_vector
-from ..errors import InputError
+from ..errors import InputError, unknown_choice
+from . import bfac
 from .layout import Layout, project
 from .layouts import get_layout
 from .maps import get_map
+from .report import FitReport
 from .texture import LOG8_FLOOR, bilinear_weights, encode_log8, quantize_float16, quantize_unorm8
 
 #: texture encodings of ``eval(..., quantize=)`` besides None (float)
@@ -51,7 +53,7 @@ INTERPOLATIONS = ("linear", "log")
 STORAGE_8BIT = {"linear": "unorm8", "log": "log8"}
 #: the texture formats that store a model of each interpolation (a format of the other
 #: kind would filter different quantities: a different model, so it is refused)
-FORMATS = {"linear": ("unorm8", "float16"), "log": ("log8", "float16")}
+STORAGE_FORMATS = {"linear": ("unorm8", "float16"), "log": ("log8", "float16")}
 #: bytes per texture of the log8 decode parameters (lo, span: 3 + 3 float32)
 LOG8_PARAM_BYTES = 24
 
@@ -94,7 +96,6 @@ class FactoredBRDF(BRDFSource):
     def __init__(self, textures, alpha, layout="pqp", maps="parabolic", meta: dict | None = None,
                  name: str | None = None, interpolation: str = "linear"):
         if interpolation not in INTERPOLATIONS:
-            from ..errors import unknown_choice
             raise unknown_choice("interpolation", interpolation, INTERPOLATIONS)
         self.interpolation = interpolation
         self.layout: Layout = get_layout(layout)
@@ -121,6 +122,12 @@ class FactoredBRDF(BRDFSource):
         self.reciprocal = self.layout.reciprocal
         self.isotropic = False  # a factored model is anisotropic in general
 
+    @property
+    def report(self) -> FitReport | None:
+        """The typed diagnostics of the fit that made this model (:class:`FitReport`,
+        read from ``meta``), or None for a model not made by a fit."""
+        return FitReport.from_meta(self.meta)
+
     # -- lookups --
     def lookups(self, wi: np.ndarray, wo: np.ndarray):
         """Bilinear taps of every factor: list of ``(texture index, idx (N,4), w (N,4))``."""
@@ -141,10 +148,10 @@ class FactoredBRDF(BRDFSource):
         return [quantize_float16(t) for t in self.textures]
 
     def check_format(self, texture_format) -> str:
-        """The canonical name of *texture_format* if it stores this model (:data:`FORMATS`),
+        """The canonical name of *texture_format* if it stores this model (:data:`STORAGE_FORMATS`),
         else InputError naming the formats that do."""
         enc = encoding_name(texture_format)
-        ok = FORMATS[self.interpolation]
+        ok = STORAGE_FORMATS[self.interpolation]
         if enc not in ok:
             raise InputError(f"texture format {texture_format!r} cannot store {self.name!r}: a "
                              f"{self.interpolation!r}-interpolated model is stored as "
@@ -220,9 +227,8 @@ class FactoredBRDF(BRDFSource):
         return int(sum(t.shape[0] * t.shape[1] for t in self.textures))
 
     def save(self, path, **kw):
-        """Write this model to a ``.bfac`` factor file (:func:`brdfactor.factor.io.save`)."""
-        from .io import save
-        return save(self, path, **kw)
+        """Write this model to a ``.bfac`` factor file (:func:`brdfactor.factor.bfac.save`)."""
+        return bfac.save(self, path, **kw)
 
     def storage_bytes(self, bits: int = 8, encoding: str | None = None) -> int:
         """Bytes of RGB texture storage at *bits* per channel, plus α (3 float32), plus

@@ -345,6 +345,32 @@ def texel_weight(idx: np.ndarray, w: np.ndarray, c: np.ndarray, n_unknowns: int)
     return out
 
 
+def observed_unknowns(source, c: np.ndarray | None = None) -> np.ndarray:
+    r"""The unknowns that data reach: some sample valid in some channel gives them a
+    non-zero tap weight (texels no sample reaches are set by smoothness alone, and
+    :func:`brdfactor.factor.fit.build_model` leaves them out of each texture's maximum).
+
+    Parameters
+    ----------
+    source : NormalEquations or (N, n_unknowns) sparse rows matrix
+        The accumulated normal equations (their Gram diagonals: :math:`G_{jj} > 0` or a
+        channel correction's :math:`> 0`), or the rows :math:`A` of the samples, with
+    c : (N, 3) array
+        the per-channel sample weights (only with a rows matrix).
+
+    Returns
+    -------
+    (n_unknowns,) bool array
+    """
+    if isinstance(source, NormalEquations):
+        seen = np.diag(source.G) > 0
+        for corr in source.corr:
+            if corr is not None:
+                seen |= corr.diagonal() > 0
+        return seen
+    return (source.T @ (np.asarray(c) > 0).any(axis=1).astype(float)) > 0
+
+
 @dataclass
 class Samples:
     """The data of a fit in log space.

@@ -1,23 +1,34 @@
-"""Solver interface: the :class:`SolveResult` diagnostics and the solver registry.
+r"""The solver contract: :class:`Solver`, its :class:`SolveResult`, the registry :data:`SOLVERS`.
 
-A solver module defines ``NAME`` and ``solve(problem, data, make_reg, *, tol, x0,
-progress) -> (X, SolveResult)``: *data* is a :class:`~brdfactor.factor.system.Samples`,
-*make_reg(problem)* builds the :class:`~brdfactor.factor.smoothness.Regulariser`
-for a problem (so multiresolution solvers can use coarser ones), *X* is the
-``(n_unknowns, 3)`` solution (log texels then log α, one column per channel).
+A solver minimises, per colour channel *ch*,
+
+.. math:: \|C_{ch}^{1/2}(A x - b_{ch})\|^2 + \|R x\|^2
+
+(:mod:`brdfactor.factor.system`: rows of bilinear tap weights; *R* the √λ-weighted
+Laplacian and gauge rows of :mod:`brdfactor.factor.smoothness`). A solver module lists
+``SOLVERS = (Solver(name, description, solve, progress_total),)``; it is then
+registered by discovery (a new solver is one new module in this package). Its
+
+``solve(problem, data, make_reg, *, tol, progress) -> (X, SolveResult)``
+
+takes a :class:`~brdfactor.factor.system.Problem`, the fit's
+:class:`~brdfactor.factor.system.Samples`, ``make_reg(problem)`` building the
+:class:`~brdfactor.factor.smoothness.Regulariser` of a problem (so multiresolution
+solvers can use coarser ones), the relative residual ``tol`` at which to stop and an
+optional progress bar advanced up to ``progress_total(problem, data)``; *X* is the
+``(n_unknowns, 3)`` solution (log texels then log α, one column per channel), and the
+result's :attr:`SolveResult.observed` says which unknowns the data reach
+(:func:`brdfactor.factor.system.observed_unknowns`, the one definition).
 """
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
 from ..._json import to_jsonable
-from ...errors import unknown_choice
-
-#: name -> module (within brdfactor.factor.solvers)
-SOLVERS = {"fast": "fast", "qmr": "qmr", "lsmr": "lsmr"}
+from ...base.registry import Registry
 
 
 @dataclass
@@ -37,6 +48,8 @@ class SolveResult:
         Wall time of the solve (including building the system).
     info : dict
         Solver-specific details (factor precision, levels, fallbacks, ...).
+    observed : (n_unknowns,) bool array or None
+        Unknowns reached by some valid sample (not serialised).
     """
 
     solver: str
@@ -45,6 +58,7 @@ class SolveResult:
     converged: list
     time_s: float
     info: dict = field(default_factory=dict)
+    observed: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def all_converged(self) -> bool:
@@ -57,8 +71,36 @@ class SolveResult:
                 "info": to_jsonable(self.info)}
 
 
-def get_solver(name: str):
-    """The solver module *name* (``fast``, ``qmr``, ``lsmr``)."""
-    if name not in SOLVERS:
-        raise unknown_choice("solver", name, SOLVERS)
-    return importlib.import_module(f"{__package__}.{SOLVERS[name]}")
+def _per_channel(problem, data) -> int:
+    return 3
+
+
+@dataclass(frozen=True)
+class Solver:
+    """A registered solver (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+    description : str
+        One line for help texts.
+    solve : callable(problem, data, make_reg, *, tol, progress) -> (X, SolveResult)
+    progress_total : callable(problem, data) -> int
+        Units of work that ``solve`` reports to its progress bar.
+    """
+
+    name: str
+    description: str
+    solve: Callable
+    progress_total: Callable = _per_channel
+
+
+#: name -> :class:`Solver`, discovered from the modules of this package
+SOLVERS = Registry("solver", discover=(__package__, "SOLVERS"))
+
+
+def get_solver(name) -> Solver:
+    """The solver *name* (``fast``, ``qmr``, ``lsmr``) or a :class:`Solver` itself."""
+    if isinstance(name, Solver):
+        return name
+    return SOLVERS[name]

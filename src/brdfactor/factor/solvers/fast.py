@@ -27,9 +27,10 @@ import time
 import numpy as np
 import scipy.linalg as sl
 
-from ..system import CHUNK, normal_equations
+from ...errors import FitError
+from ..system import CHUNK, normal_equations, observed_unknowns
 from ..._threads import blas_threads
-from .base import SolveResult
+from .base import SolveResult, Solver
 
 NAME = "fast"
 #: largest system factored in float64 directly (above: float32 + refinement)
@@ -128,7 +129,6 @@ def solve_normal(ne, reg, *, tol: float = 1e-10, maxiter: int = 60, overwrite: b
             break
         info["fallback"].append(f"PCG with the {np.dtype(dtype).name} factor stalled")
     if X is None:
-        from ...errors import FitError
         raise FitError("the normal equations are not positive definite (no data and λ = 0?)")
     info["factor_s"] = time.perf_counter() - t0
     conv = res <= tol * 10
@@ -161,10 +161,14 @@ def solve(problem, data, make_reg, *, tol: float = 1e-10, x0=None, progress=None
     t0 = time.perf_counter()
     ne = normal_equations(problem, data, chunk=chunk, progress=progress)
     t_acc = time.perf_counter() - t0
-    observed = np.diag(ne.G) > 0
+    observed = observed_unknowns(ne)
     reg = make_reg(problem)
     X, result = solve_normal(ne, reg, tol=tol, overwrite=True)
     result.info["accumulate_s"] = t_acc
-    result.info["observed"] = observed
+    result.observed = observed
     result.time_s = time.perf_counter() - t0
     return X, result
+
+
+SOLVERS = (Solver(NAME, "streamed normal equations, one dense Cholesky for three channels (default)",
+                  solve, lambda problem, data: len(data)),)

@@ -18,8 +18,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from ..system import rows_matrix, taps
-from .base import SolveResult
+from ..system import observed_unknowns, rows_matrix, taps
+from .base import SolveResult, Solver
 from .qmr import averaging_guess
 
 NAME = "lsmr"
@@ -52,5 +52,7 @@ def solve(problem, data, make_reg, *, tol: float = 1e-10, x0=None, progress=None
         conv.append(bool(istop in (1, 2, 4, 5) or r <= tol))
         if progress is not None:
             progress.update(1)
-    observed = (A.T @ (data.c > 0).any(axis=1).astype(float)) > 0
-    return X, SolveResult(NAME, its, res, conv, time.perf_counter() - t0, {"observed": observed})
+    return X, SolveResult(NAME, its, res, conv, time.perf_counter() - t0, {}, observed_unknowns(A, data.c))
+
+
+SOLVERS = (Solver(NAME, "LSMR on the stacked rectangular system (a check of the others)", solve),)

@@ -21,9 +21,9 @@ import time
 import numpy as np
 import scipy.sparse.linalg as sla
 
-from ..system import rows_matrix, taps
+from ..system import observed_unknowns, rows_matrix, taps
 from ..texture import sample_texture
-from .base import SolveResult
+from .base import SolveResult, Solver
 
 NAME = "qmr"
 
@@ -115,10 +115,12 @@ def solve(problem, data, make_reg, *, tol: float = 1e-10, x0=None, progress=None
         info["levels"].append({"sizes": [list(s) for s in p.sizes], "iterations": its,
                                "residual": res, "time_s": time.perf_counter() - t1})
         prev = p
-        if p is problem:
-            A = rows_matrix(*taps(p, data.wi, data.wo), p.n_unknowns)
-            info["observed"] = (A.T @ (data.c > 0).any(axis=1).astype(float)) > 0
         if progress is not None:
             progress.update(1)
-    result = SolveResult(NAME, its, res, conv, time.perf_counter() - t0, info)
+    observed = observed_unknowns(rows_matrix(*taps(problem, data.wi, data.wo), problem.n_unknowns), data.c)
+    result = SolveResult(NAME, its, res, conv, time.perf_counter() - t0, info, observed)
     return X, result
+
+
+SOLVERS = (Solver(NAME, "QMR on the normal equations, averaging guess, coarse to fine (the 2001 paper's)",
+                  solve, lambda problem, data: len(levels(problem))),)

@@ -37,3 +37,22 @@ def test_cli_fit_rejects_bad_options(tmp_path, capsys):
     assert main(["fit", "lambert", "-o", str(out), "--lam", "-1", "--no-progress"]) == 2
     assert main(["fit", "lambert", "-o", str(out), "--resolution", "8,x", "--no-progress"]) == 2
     assert not out.exists()
+
+
+def test_cli_fit_help_lists_every_registered_choice(capsys):
+    """The options are built from FitConfig and the registries: a new layout or solver
+    appears in --help without touching the CLI."""
+    import pytest
+
+    from brdfactor.factor.config import cli_options
+    from brdfactor.factor.layouts import LAYOUTS
+    from brdfactor.factor.maps import MAPS
+    from brdfactor.factor.solvers import SOLVERS
+
+    with pytest.raises(SystemExit):
+        main(["fit", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name in (*LAYOUTS.choices, *SOLVERS.choices, *MAPS.choices):
+        assert name in text
+    for f, _ in cli_options():
+        assert "--" + f.name.replace("_", "-") in text

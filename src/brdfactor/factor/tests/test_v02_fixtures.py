@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from brdfactor.factor.fit import fit
+from brdfactor import fit
 from brdfactor.factor.io import load
 from brdfactor.testing import shared_path
 
