@@ -18,12 +18,12 @@ from ._version import __version__  # noqa: E402
 
 from .base import AnalyticModel, BRDFSource, SampleSet  # noqa: E402
 from .errors import BRDFactorError, FileFormatError, InputError, SpecError  # noqa: E402
-from .registry import formats, make_model, models, open_source  # noqa: E402
+from .registry import FILE_FORMATS, MODELS, PRESETS, make_model, open_source  # noqa: E402
 from .api import FactoredBRDF, FitConfig, fit, load_factored  # noqa: E402
 from .formats.merl2003 import write_merl  # noqa: E402
 from .formats.scattered import write_samples_npz  # noqa: E402
 
 
 __all__ = ["AnalyticModel", "BRDFSource", "SampleSet", "BRDFactorError", "FileFormatError",
-           "InputError", "SpecError", "open_source", "formats", "models", "make_model",
+           "InputError", "SpecError", "open_source", "FILE_FORMATS", "MODELS", "PRESETS", "make_model",
            "fit", "FitConfig", "FactoredBRDF", "load_factored", "write_merl", "write_samples_npz", "__version__"]

@@ -1,20 +1,20 @@
 """Registries of file formats and analytic models, and :func:`open_source`.
 
 Formats and models are discovered from the modules of :mod:`brdfactor.formats`
-and :mod:`brdfactor.models`: a format module defines ``FORMATS = [Format(...)]``,
-a model module ``MODELS = [cls, ...]`` and optionally ``PRESETS = {name: (model, params)}``.
-Adding a module is all it takes to register something.
+and :mod:`brdfactor.models` (each a :class:`~brdfactor.base.registry.Registry`): a format
+module defines ``FORMATS = [Format(...)]``, a model module ``MODELS = [cls, ...]`` and
+optionally ``PRESETS = {name: (model, params, description)}``. Adding a module is all it
+takes to register something.
 """
 from __future__ import annotations
 
-import importlib
 import os
-import pkgutil
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from .base.registry import Registry
 from .errors import FileFormatError, SpecError, unknown_choice
 
 
@@ -51,53 +51,30 @@ class Format:
     priority: int = 0
     writable: bool = False
     reference: str = ""
-    extra: dict = field(default_factory=dict)
 
 
-def _discover(package: str):
-    pkg = importlib.import_module(package)
-    mods = []
-    for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
-        if info.name.startswith("_") or info.name == "tests":
-            continue
-        mods.append(importlib.import_module(f"{package}.{info.name}"))
-    return mods
+#: file formats, name -> :class:`Format` (every module of :mod:`brdfactor.formats` lists its ``FORMATS``)
+FILE_FORMATS = Registry("file format", discover=("brdfactor.formats", "FORMATS"))
+#: analytic models, name -> class (every module of :mod:`brdfactor.models` lists its ``MODELS``)
+MODELS = Registry("model", discover=("brdfactor.models", "MODELS"), key=lambda cls: cls.model_name,
+                  describe=lambda cls: getattr(cls, "description", "") or (cls.__doc__ or "").strip().split("\n")[0])
+#: named presets, name -> (model name, params dict, description) (modules' ``PRESETS`` dicts)
+PRESETS = Registry("preset", discover=("brdfactor.models", "PRESETS"), describe=lambda p: p[2])
 
 
-_formats: dict | None = None
-_models: dict | None = None
-_presets: dict | None = None
-
-
-def formats() -> dict:
+def formats() -> Registry:
     """All registered formats, name -> :class:`Format`."""
-    global _formats
-    if _formats is None:
-        found = {}
-        for mod in _discover("brdfactor.formats"):
-            for fmt in getattr(mod, "FORMATS", ()):
-                found[fmt.name] = fmt
-        _formats = found
-    return _formats
+    return FILE_FORMATS
 
 
-def models() -> dict:
+def models() -> Registry:
     """All registered analytic models, name -> class."""
-    global _models, _presets
-    if _models is None:
-        found, presets = {}, {}
-        for mod in _discover("brdfactor.models"):
-            for cls in getattr(mod, "MODELS", ()):
-                found[cls.model_name] = cls
-            presets.update(getattr(mod, "PRESETS", {}))
-        _models, _presets = found, presets
-    return _models
+    return MODELS
 
 
-def presets() -> dict:
+def presets() -> Registry:
     """Named presets, name -> (model name, params dict, description)."""
-    models()
-    return _presets
+    return PRESETS
 
 
 def make_model(name: str, **params):

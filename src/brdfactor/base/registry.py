@@ -3,9 +3,10 @@ baselines, methods, parameterisations, meshes.
 
 A :class:`Registry` is a read-only mapping ``name -> entry`` with
 
-* ``registry[name]`` / :meth:`Registry.get`: the entry; an unknown name raises
+* ``registry[name]``: the entry; an unknown name raises
   :class:`~brdfactor.errors.UnknownChoiceError` (a :class:`~brdfactor.errors.SpecError`
-  and a ``KeyError``) whose message lists the valid names;
+  and a ``KeyError``) whose message lists the valid names (``registry.get(name)``
+  returns None instead, as for any mapping);
 * :attr:`Registry.choices`: the names, for argparse ``choices=`` and for tests that
   parametrise over every registered entry;
 * :meth:`Registry.help`: one line per entry (its ``description``, else the first line
@@ -13,7 +14,8 @@ A :class:`Registry` is a read-only mapping ``name -> entry`` with
 
 Entries come from :meth:`Registry.register` (also a decorator) or, lazily on first use,
 by *discovery*: every public module of a package (not ``tests``, not ``_private``)
-that defines the registry's attribute (a list of entries) contributes them. Adding a
+that defines the registry's attribute (a list of entries, or a dict name -> entry)
+contributes them. Adding a
 module is then all it takes to register something:
 
 >>> from brdfactor.base.registry import Registry
@@ -33,9 +35,6 @@ import pkgutil
 from collections.abc import Callable, Iterator, Mapping
 
 from ..errors import SpecError, unknown_choice
-
-_REQUIRED = object()
-
 
 def _default_key(entry) -> str:
     for attr in ("name", "map_name", "model_name", "NAME"):
@@ -106,8 +105,13 @@ class Registry(Mapping):
             self._discover = None  # before importing: modules may look entries up
             try:
                 for mod in discover_modules(package):
-                    for entry in getattr(mod, attribute, ()):
-                        self.register(entry)
+                    found = getattr(mod, attribute, ())
+                    if isinstance(found, Mapping):  # {name: entry}
+                        for name, entry in found.items():
+                            self.register(entry, name)
+                    else:
+                        for entry in found:
+                            self.register(entry)
             except BaseException:
                 self._discover = (package, attribute)
                 raise
@@ -133,12 +137,10 @@ class Registry(Mapping):
     def __len__(self) -> int:
         return len(self._load())
 
-    def get(self, name, default=_REQUIRED):
-        """The entry *name*; unknown names raise (listing the valid ones) unless a
-        *default* is given."""
-        if default is not _REQUIRED and name not in self:
-            return default
-        return self[name]
+    def get(self, name, default=None):
+        """The entry *name*, or *default* when there is none (as for any mapping; use
+        ``registry[name]`` for an error that lists the valid names)."""
+        return self[name] if name in self else default
 
     @property
     def choices(self) -> tuple:

@@ -181,9 +181,9 @@ class FitConfig:
 
     def _check_choices(self) -> None:
         if not isinstance(self.layout, Layout) and self.layout not in LAYOUTS:
-            LAYOUTS.get(self.layout)  # raises, listing the layouts
+            LAYOUTS[self.layout]  # raises, listing the layouts
         if not isinstance(self.solver, Solver) and self.solver not in SOLVERS:
-            SOLVERS.get(self.solver)
+            SOLVERS[self.solver]
         for name, value, valid in (("weights", self.weights, WEIGHTS), ("invalid", self.invalid, INVALID)):
             if value not in valid:
                 raise unknown_choice(name, value, valid)

@@ -20,6 +20,8 @@ of the number of samples). Unknown ordering: texture 0's texels row-major
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -439,27 +441,19 @@ _THREAD_GRAM_BYTES = 128 << 20
 def _accumulation_threads(n: int, n_chunks: int) -> int:
     """Threads for the streaming pass: one per core (at most 2 here), but only while a
     private Gram per thread stays small (so 64² pqp, a 537 MB Gram, keeps one)."""
-    import os
-
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if n * n * 8 > _THREAD_GRAM_BYTES or n_chunks < 2:
         return 1
     return max(1, min(cores, 4, n_chunks))
 
 
-def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, progress=None) -> NormalEquations:
-    """Accumulate :class:`NormalEquations` in one streaming pass over *data*.
+def _row_classes(data: Samples):
+    """How each row enters the normal equations: ``(c_shared, partial, used)``.
 
-    Memory: the dense ``(n, n)`` Gram (n unknowns) plus one chunk of taps, whatever
-    the number of samples (one Gram and one chunk per thread when the Gram is small
-    enough to be accumulated on several cores); the rows valid in some channels only are gathered at once
-    into sparse per-channel corrections (memory ∝ their number: meant for the few
-    masked values of real data). *progress* is an optional tqdm bar advanced by samples.
+    ``c_shared`` (N,) is the weight of the rows that go into the Gram shared by the three
+    channels (0 for the others), ``partial`` (N,) bool marks the rows that go into the
+    per-channel corrections, ``used`` the rows valid in some channel (None: all).
     """
-    n = problem.n_unknowns
-    S = np.zeros((n, n))
-    D = np.zeros(n)
-    r = np.zeros((n, 3))
     # per-row facts from the (N, 3) weights, column by column (row reductions over a
     # 3-wide axis are slow)
     cols = [data.c[:, ch] for ch in range(data.c.shape[1])]
@@ -479,13 +473,17 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
         c_shared = np.ascontiguousarray(cols[0])
     else:
         c_shared = np.where(all_valid, cols[0], 0.0)
-    del v, eq
     # rows with no valid channel (e.g. below-horizon cells of a MERL grid) add nothing
     used = None if everywhere or any_valid.all() else np.flatnonzero(any_valid)
-    if progress is not None and used is not None:
-        progress.update(len(data) - used.size)
+    return c_shared, partial, used
+
+
+def _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress):
+    """Add the shared Gram (S, D) and right-hand sides r of the used rows into
+    ``parts[k] = (S, D, r)``, the chunks shared out between ``len(parts)`` threads."""
+    n = problem.n_unknowns
+    n_threads = len(parts)
     starts = list(range(0, len(data) if used is None else used.size, chunk))
-    n_threads = _accumulation_threads(n, len(starts))
     fused = _st is not None
     # chunk-wide facts, checked once: every used row shared (no row to drop per chunk),
     # unit weights (no product with c)
@@ -493,7 +491,6 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
     all_shared = bool(np.all(cs_used > 0))
     unit = bool(np.all(cs_used == 1))
     del cs_used
-    parts = [(S, D, r)] + [(np.zeros((n, n)), np.zeros(n), np.zeros((n, 3))) for _ in range(n_threads - 1)]
 
     def work(k):
         S_, D_, r_ = parts[k]
@@ -527,23 +524,46 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
     else:
         # numpy's scatter-adds release the GIL: chunks are shared out between threads,
         # each with its own accumulators, summed at the end (measured 1.7× on 2 cores)
-        from concurrent.futures import ThreadPoolExecutor
-
         with ThreadPoolExecutor(n_threads) as ex:
             list(ex.map(work, range(n_threads)))
-        for S_, D_, r_ in parts[1:]:
-            S += S_
-            D += D_
-            r += r_
-        del parts
-    G = gram_finish(S, D)
+
+
+def _corrections(problem, data, partial) -> list:
+    """Sparse per-channel Grams of the rows valid in some channels only (None: none)."""
     corr = [None, None, None]
     rows = np.flatnonzero(partial)
     if rows.size:
         idx, w = taps(problem, data.wi[rows], data.wo[rows])
-        A = rows_matrix(idx, w, n)
+        A = rows_matrix(idx, w, problem.n_unknowns)
         for ch in range(3):
             cc = data.c[rows, ch]
             if np.any(cc > 0):
                 corr[ch] = (A.T @ A.multiply(cc[:, None]).tocsr()).tocsr()
-    return NormalEquations(G, corr, r, data.weight_total, len(data))
+    return corr
+
+
+def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, progress=None) -> NormalEquations:
+    """Accumulate :class:`NormalEquations` in one streaming pass over *data*.
+
+    Memory: the dense ``(n, n)`` Gram (n unknowns) plus one chunk of taps, whatever
+    the number of samples (one Gram and one chunk per thread when the Gram is small
+    enough to be accumulated on several cores); the rows valid in some channels only are gathered at once
+    into sparse per-channel corrections (memory ∝ their number: meant for the few
+    masked values of real data). *progress* is an optional tqdm bar advanced by samples.
+    """
+    n = problem.n_unknowns
+    c_shared, partial, used = _row_classes(data)
+    if progress is not None and used is not None:
+        progress.update(len(data) - used.size)
+    n_chunks = len(range(0, len(data) if used is None else used.size, chunk))
+    n_threads = _accumulation_threads(n, n_chunks)
+    S, D, r = np.zeros((n, n)), np.zeros(n), np.zeros((n, 3))
+    parts = [(S, D, r)] + [(np.zeros((n, n)), np.zeros(n), np.zeros((n, 3))) for _ in range(n_threads - 1)]
+    _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress)
+    for S_, D_, r_ in parts[1:]:
+        S += S_
+        D += D_
+        r += r_
+    del parts
+    G = gram_finish(S, D)
+    return NormalEquations(G, _corrections(problem, data, partial), r, data.weight_total, len(data))

@@ -1,11 +1,15 @@
-"""Model specs exercised by the property tests: defaults, typical and extreme parameters.
+"""Model specs exercised by the property tests: every registered model and preset at its
+defaults (from the registries, so a new model module is tested the moment it exists),
+plus typical and extreme parameters.
 
 Extremes stay within what the default albedo quadrature resolves (lobes no sharper
 than about exponent 200 / roughness 0.1); sharper limits are covered by the analytic
 normalisation tests in test_known_values.py.
 """
 
-SPECS = [
+from brdfactor.registry import MODELS, PRESETS
+
+_EXTRA = [
     "lambert", "lambert:albedo=1", "lambert:albedo=0",
     "phong", "phong:kd=0,ks=1,n=0", "phong:kd=0,ks=1,n=200", "phong:kd=1,ks=0,n=5",
     "blinn-phong", "blinn-phong:kd=0,ks=1,n=1", "blinn-phong:kd=0.2,ks=0.8,n=200",
@@ -26,6 +30,9 @@ SPECS = [
     "poulin-fournier:d=0.01,kd=0.5,ks=0.5,n=10", "satin",
 ]
 
+SPECS = list(dict.fromkeys([*MODELS.choices, *PRESETS.choices, *_EXTRA]))
+
+#: the models this release ships (a guard against losing a module; new ones need no entry)
 MODEL_NAMES = ["lambert", "phong", "blinn-phong", "ggx", "ggx-aniso", "beckmann", "ward",
                "ashikhmin-shirley", "oren-nayar", "lafortune", "velvet", "poulin-fournier"]
 PRESET_NAMES = ["satin"]

@@ -18,7 +18,7 @@ from ._cases import MODEL_NAMES, PRESET_NAMES
 def test_all_models_and_presets_are_registered():
     assert set(MODEL_NAMES) <= set(models())
     assert set(PRESET_NAMES) <= set(presets())
-    for name in MODEL_NAMES:
+    for name in models():
         cls = models()[name]
         assert issubclass(cls, AnalyticModel) and cls.reference and cls.__doc__
         assert all(p.doc for p in cls.PARAMS)
