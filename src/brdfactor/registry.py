@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable
 
 from .base.registry import Registry
+from .base.source import BRDFSource
 from .errors import FileFormatError, SpecError, unknown_choice
 
 
@@ -151,9 +152,17 @@ def open_source(spec, **params):
     Returns
     -------
     BRDFSource
-    """
-    from .base.source import BRDFSource
 
+    Examples
+    --------
+    >>> src = open_source("ggx:alpha=0.2,kd=0.1/0.2/0.3,ks=0.5")
+    >>> src.model_name, src.alpha
+    ('ggx', 0.2)
+    >>> src.eval([[0.0, 0.0, 1.0]], [[0.0, 0.0, 1.0]]).shape   # (N, 3) RGB, sr^-1
+    (1, 3)
+    >>> open_source("satin").name
+    'satin'
+    """
     if isinstance(spec, BRDFSource):
         return spec
     text = os.fspath(spec)

@@ -89,6 +89,18 @@ class FactoredBRDF(BRDFSource):
         Provenance and diagnostics (source, λ, solver, errors, times).
     interpolation : {"linear", "log"}
         How a lookup combines its bilinear taps (module docstring).
+
+    Examples
+    --------
+    Constant textures of ½ in the pqp layout give α·p·q·p = α/8 everywhere above the
+    horizon; ``eval`` takes ``(N, 3)`` unit directions and returns ``(N, 3)`` RGB:
+
+    >>> import numpy as np
+    >>> fac = FactoredBRDF([np.full((4, 4, 3), 0.5)] * 2, alpha=[1.0, 2.0, 4.0], interpolation="log")
+    >>> fac.eval([[0.0, 0.0, 1.0]], [[0.6, 0.0, 0.8]])
+    array([[0.125, 0.25 , 0.5  ]])
+    >>> fac.storage_8bit, fac.texel_count
+    ('log8', 32)
     """
 
     measured = False

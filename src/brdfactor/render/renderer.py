@@ -463,6 +463,16 @@ class Renderer:
         operator : {"reinhard", "clamp"}
         texture_format : {"log8", "unorm8", "float16"}, optional
             Overrides the renderer's default for this material.
+
+        Examples
+        --------
+        >>> import brdfactor
+        >>> from brdfactor.render.meshes import get_mesh
+        >>> from brdfactor.render.scene import Camera, Light
+        >>> fac = brdfactor.fit("satin", resolution=8, samples=2000, validation=0, progress=False)
+        >>> out = Renderer().render(get_mesh("sphere:res=16"), fac, Camera(width=64, height=48), Light())
+        >>> out.image.shape, out.image.dtype.name, out.hdr.shape, bool(out.mask.any())
+        ((48, 64, 3), 'uint8', (48, 64, 3), True)
         """
         cb = self.encode(mesh, material, camera, lights, exposure=exposure, operator=operator,
                          texture_format=texture_format)
