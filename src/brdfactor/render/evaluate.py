@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._optional import require
+from ..base.source import check_directions
+from .gpu import get_device
 from .renderer import upload_texture_2d
+from .shaders import shader_encoding, standalone_wgsl
 
 _EVAL_MAIN = """
 @group(1) @binding(0) var<storage, read> brdf_eval_dirs: array<vec4<f32>>;
@@ -50,11 +54,6 @@ def gpu_eval(brdf, wi, wo, *, texture_format: str | None = None, code: str | Non
     -------
     f : (N, 3) float64 (computed in float32)
     """
-    from .._optional import require
-    from ..base.source import check_directions
-    from .gpu import get_device
-    from .shaders import shader_encoding, standalone_wgsl
-
     wgpu = require("wgpu", "GPU evaluation")
     texture_format = brdf.check_format(texture_format or brdf.storage_8bit)
     wi, wo = check_directions(wi, wo)

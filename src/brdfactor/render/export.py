@@ -7,6 +7,12 @@ float32 ``.npy``) and a README on bindings, frame convention and inputs.
 """
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_path, write_text_atomic
 from ..errors import InputError, unknown_choice
 from .shaders import standalone_wgsl
 
@@ -16,19 +22,9 @@ def write_textures(brdf, out_dir, *, formats=("png", "npy"), encoding: str = "li
     ``rgba8unorm`` texture holds; for ``encoding="log8"`` the log codes, plus
     ``log8_params.json``) and/or ``.npy`` (float32, for ``rgba16float``; linear only).
     Returns the file names written."""
-    from pathlib import Path
-
-    import numpy as np
-
-    from .._io import atomic_path
-
     out_dir = Path(out_dir)
     names = []
     if encoding == "log8":
-        import json
-
-        from .._io import write_text_atomic
-
         logs = brdf.log8()
         formats = ("png",)
         params = {f"tex{k}_{brdf.layout.texture_names[k]}": {"lo": lo.tolist(), "span": span.tolist()}
@@ -156,10 +152,6 @@ def export_wgsl(brdf, out_dir, *, formats=("png", "npy"), encoding: str | None =
     (textures and shader in *encoding*: ``"log8"`` or ``"linear"``; default the model's own,
     :func:`export_encoding`)."""
     encoding = export_encoding(brdf, encoding, formats)
-    from pathlib import Path
-
-    from .._io import write_text_atomic
-
     out_dir = Path(out_dir)
     files = write_textures(brdf, out_dir, formats=formats, encoding=encoding)
     write_text_atomic(out_dir / "brdf_factored.wgsl", standalone_wgsl(brdf, encoding=encoding))

@@ -1,63 +1,19 @@
 """GLSL export of a factored BRDF: the WGSL shader's twin for OpenGL / Vulkan engines.
 
 The generated ``brdf_factored(vec3 l, vec3 v)`` is built from the same factor plan as
-the WGSL shader (:func:`brdfactor.render.shaders.factor_plan`), with the hemisphere
-maps and the Rusinkiewicz difference vector ported line for line from
-``wgsl/brdf_common.wgsl``. Textures are combined image samplers
+the WGSL shader (:func:`brdfactor.render.shaders.factor_plan`) and the same header
+generator (:func:`brdfactor.render.shaders.shader_header`): the shared helpers of
+``glsl/brdf_common.glsl`` (the twin of ``wgsl/brdf_common.wgsl``) and each map's
+``glsl`` twin from :mod:`brdfactor.factor.maps`. Textures are combined image samplers
 (``layout(binding = k) uniform sampler2D``), valid in GLSL 4.20+ and Vulkan GLSL.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
+from .._io import write_text_atomic
 from .export import export_encoding, readme_text, write_textures
-from .shaders import LOG8_COMMENT, ConstantLog8, factored_functions, wgsl_float
-
-GLSL_COMMON = """\
-// Hemisphere maps and the half/difference frame (brdfactor.factor.maps,
-// brdfactor.directions.rusinkiewicz). Local frame: x tangent, y bitangent, z normal.
-vec2 brdf_map_parabolic(vec3 w, float shrink) {
-    return 0.5 + 0.5 * shrink * w.xy / (1.0 + w.z);
-}
-
-vec2 brdf_map_orthographic(vec3 w, float shrink) {
-    return 0.5 + 0.5 * shrink * w.xy;
-}
-
-vec2 brdf_map_concentric(vec3 w, float shrink) {
-    const float q = 0.78539816339744831;
-    float z = clamp(w.z, 0.0, 1.0);
-    vec2 d = w.xy * (1.0 / sqrt(1.0 + z));
-    float r = length(d);
-    float phi = (r > 0.0) ? atan(d.y, d.x) : 0.0;
-    if (phi < -q) {
-        phi += 8.0 * q;
-    }
-    vec2 ab;
-    if (phi < q) {
-        ab = vec2(r, r * phi / q);
-    } else if (phi < 3.0 * q) {
-        ab = vec2(r * (2.0 * q - phi) / q, r);
-    } else if (phi < 5.0 * q) {
-        ab = vec2(-r, -r * (phi - 4.0 * q) / q);
-    } else {
-        ab = vec2(-r * (6.0 * q - phi) / q, -r);
-    }
-    return 0.5 + 0.5 * shrink * ab;
-}
-
-vec3 brdf_difference_vector(vec3 wi, vec3 h) {
-    float rho = length(h.xy);
-    float cp = 1.0;
-    float sp = 0.0;
-    if (rho > 0.0) {
-        cp = h.x / rho;
-        sp = h.y / rho;
-    }
-    vec3 a = vec3(cp * wi.x + sp * wi.y, -sp * wi.x + cp * wi.y, wi.z);
-    return vec3(h.z * a.x - rho * a.z, a.y, rho * a.x + h.z * a.z);
-}
-"""
+from .shaders import LOG8_COMMENT, ConstantLog8, factored_functions, shader_header, wgsl_float
 
 
 def standalone_glsl(brdf, encoding: str = "linear") -> str:
@@ -81,7 +37,7 @@ def standalone_glsl(brdf, encoding: str = "linear") -> str:
             "    }\n"
             "    return brdf_view(v) * brdf_light(l, v);\n"
             "}\n")
-    return head + decl + "\n" + GLSL_COMMON + "\n" + body + main
+    return head + decl + "\n" + shader_header("glsl", brdf.maps) + "\n" + body + main
 
 
 EXAMPLE_MAIN = """
@@ -114,8 +70,6 @@ def export_glsl(brdf, out_dir, *, formats=("png", "npy"), encoding: str | None =
     """Write ``brdf_factored.glsl``, ``example.frag``, the textures and ``README.md``
     (textures and shader in *encoding*: ``"log8"`` or ``"linear"``; default the model's own)."""
     encoding = export_encoding(brdf, encoding, formats)
-    from .._io import write_text_atomic
-
     out_dir = Path(out_dir)
     files = write_textures(brdf, out_dir, formats=formats, encoding=encoding)
     write_text_atomic(out_dir / "brdf_factored.glsl", standalone_glsl(brdf, encoding))

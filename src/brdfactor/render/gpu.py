@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import tempfile
 
+from .._optional import require
 from ..errors import BRDFactorError
 
 #: Debian/Ubuntu packages that give wgpu a software (lavapipe) or hardware adapter
@@ -49,8 +50,6 @@ def get_adapter():
     """The shared :class:`wgpu.GPUAdapter` (high performance preferred)."""
     global _adapter
     if _adapter is None:
-        from .._optional import require
-
         ensure_runtime_dir()
         wgpu = require("wgpu", "GPU rendering")
         try:

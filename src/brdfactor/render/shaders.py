@@ -9,9 +9,16 @@ so the factors read at the view direction are looked up once per pixel, not once
 per light (as the 2001 paper's multi-pass renderer shares p(ωo) between lights).
 Every lookup is ``textureSampleLevel`` on a linear, clamp-to-edge sampler, so the
 texel-centre, bilinear and clamp arithmetic is the GPU's own — the arithmetic of
-:mod:`brdfactor.factor.texture`. The maps and the Rusinkiewicz difference vector
-are ported from :mod:`brdfactor.factor.maps` and
-:mod:`brdfactor.directions.rusinkiewicz` in ``wgsl/brdf_common.wgsl``.
+:mod:`brdfactor.factor.texture`.
+
+Every generated shader, WGSL or GLSL, starts with :func:`shader_header`: the shared
+helpers of ``render/<lang>/brdf_common.<lang>`` (the Rusinkiewicz difference vector of
+:mod:`brdfactor.directions.rusinkiewicz`), then the map functions
+``brdf_map_<name>(w, shrink)`` of the maps it reads — each map's shader twin, a class
+attribute ``wgsl``/``glsl`` of its class in :mod:`brdfactor.factor.maps` (registered in
+:data:`~brdfactor.factor.maps.MAPS`). The projections of
+:data:`~brdfactor.factor.layout.PROJECTIONS` are computed from ``l`` and ``v`` by
+:func:`projection_lines` (:data:`PROJECTION_EXPR`, :data:`PROJECTION_DEFS`).
 
 With ``log8`` textures (``encoding="log8"``) the lookups filter 8-bit codes *u* of
 :math:`\log T` and each function returns ``exp2(bias + Σ span₂·u)``
@@ -28,7 +35,13 @@ from __future__ import annotations
 from functools import lru_cache
 from importlib import resources
 
+import numpy as np
+
 from ..errors import InputError, unknown_choice
+from ..factor.layout import PROJECTIONS
+from ..factor.maps import MAPS, HemisphereMap
+from ..factor.model import FactoredBRDF
+from .materials import LambertMaterial, TabulatedMaterial
 
 #: binding of the material uniform (α) inside the material's bind group
 ALPHA_BINDING = 8
@@ -43,14 +56,70 @@ MATERIAL_STRUCT = f"""struct BrdfMaterial {{
     log2_span: array<vec4<f32>, {MAX_TEXTURES}>,
 }};"""
 MATERIAL_UNIFORM_BYTES = 16 * (3 + MAX_TEXTURES)
-#: WGSL expression of each projection inside brdf_light / brdf_view
+#: the shader languages; the library files of each are ``render/<lang>/<name>.<lang>``
+SHADER_LANGS = ("wgsl", "glsl")
+#: the variable each projection (:data:`~brdfactor.factor.layout.PROJECTIONS`) is read
+#: from inside brdf_light / brdf_view: ``l`` = ωi, ``v`` = ωo, or a local of
+#: :data:`PROJECTION_DEFS`
 PROJECTION_EXPR = {"wi": "l", "wo": "v", "h": "h", "d": "d"}
+#: the locals computed from ``l`` and ``v`` (same text in WGSL and GLSL): projection ->
+#: (expression, the projections it reads), in the order they are defined
+PROJECTION_DEFS = {"h": ("normalize(l + v)", ()), "d": ("brdf_difference_vector(l, h)", ("h",))}
 
 
 @lru_cache(maxsize=None)
-def source(name: str) -> str:
-    """Text of ``render/wgsl/<name>.wgsl``."""
-    return resources.files("brdfactor.render").joinpath("wgsl", f"{name}.wgsl").read_text("utf-8")
+def source(name: str, lang: str = "wgsl") -> str:
+    """Text of ``render/<lang>/<name>.<lang>`` (``lang`` one of :data:`SHADER_LANGS`)."""
+    if lang not in SHADER_LANGS:
+        raise unknown_choice("shader language", lang, SHADER_LANGS)
+    return resources.files("brdfactor.render").joinpath(lang, f"{name}.{lang}").read_text("utf-8")
+
+
+def _map_class(m):
+    if isinstance(m, HemisphereMap):
+        return type(m)
+    if isinstance(m, type) and issubclass(m, HemisphereMap):
+        return m
+    return MAPS[m]
+
+
+def map_functions(lang: str, maps=None) -> str:
+    """The ``brdf_map_<name>(w, shrink)`` functions of *maps* (names, map classes or maps;
+    default: every map of :data:`~brdfactor.factor.maps.MAPS`) in *lang*, one per map name
+    in name order. Each is the map's own shader twin (``HemisphereMap.shader_twin``); a map
+    without one raises :class:`~brdfactor.factor.maps.base.MissingShaderTwinError`."""
+    classes = {}
+    for m in (MAPS.choices if maps is None else maps):
+        cls = _map_class(m)
+        classes.setdefault(cls.map_name, cls)
+    return "\n".join(classes[name].shader_twin(lang) for name in sorted(classes))
+
+
+def shader_header(lang: str, maps=()) -> str:
+    """The helper library a generated shader in *lang* starts with: the shared
+    ``brdf_common.<lang>`` (the difference vector) and the map functions of *maps*
+    (:func:`map_functions`; ``None``: every registered map)."""
+    maps = list(MAPS.choices if maps is None else maps)
+    lib = source("brdf_common", lang)
+    return lib + ("\n" + map_functions(lang, maps) if maps else "")
+
+
+def projection_lines(lang: str, projections) -> list:
+    """The statements defining the locals (``h``, ``d``) that *projections* read, in
+    *lang*, for a function body with ``l`` (ωi) and ``v`` (ωo) in scope."""
+    need = set()
+
+    def visit(p):
+        if p not in PROJECTION_EXPR:
+            raise unknown_choice("projection", p, PROJECTIONS)
+        for q in PROJECTION_DEFS.get(p, ("", ()))[1]:
+            visit(q)
+        need.add(p)
+
+    for p in projections:
+        visit(p)
+    decl = "let " if lang == "wgsl" else "vec3 "
+    return [f"    {decl}{PROJECTION_EXPR[p]} = {expr};" for p, (expr, _) in PROJECTION_DEFS.items() if p in need]
 
 
 def wgsl_float(x: float) -> str:
@@ -82,7 +151,8 @@ def factor_plan(brdf):
         item = (t, m.map_name, m.shrink, proj)
         (view if proj == "wo" else light).append(item)
     projs = {p for p, _ in layout.factors}
-    return {"view": view, "light": light, "need_d": "d" in projs, "need_h": bool(projs & {"h", "d"})}
+    return {"view": view, "light": light, "need_d": "d" in projs, "need_h": bool(projs & {"h", "d"}),
+            "projections": tuple(p for p in PROJECTIONS if p in projs)}
 
 
 def _sample(lang: str, t: int, map_name: str, shrink: float, proj: str) -> str:
@@ -101,8 +171,6 @@ def log8_constants(brdf, texture_format: str = "log8") -> dict:
     ``brdf_light`` — :func:`brdfactor.factor.texture.encode_log8` with one ``exp2`` per function.
     For ``texture_format="float16"`` (a log model's half-float textures hold log T itself)
     the biases are 0 and every span₂ is log₂ e."""
-    import numpy as np
-
     log2e = 1.0 / np.log(2.0)
     if texture_format == "float16":
         n = brdf.layout.n_textures
@@ -159,7 +227,6 @@ def factored_functions(brdf, *, lang: str = "wgsl", alpha_expr: str = "brdf_mate
             "fn brdf_light(l: vec3<f32>, v: vec3<f32>) -> vec3<f32>", "var"
     else:
         v3, sig_v, sig_l, decl = "vec3", "vec3 brdf_view(vec3 v)", "vec3 brdf_light(vec3 l, vec3 v)", "vec3"
-    let = "let " if lang == "wgsl" else f"{v3} "
 
     def body(kind, scale):
         items = plan[kind]
@@ -171,10 +238,7 @@ def factored_functions(brdf, *, lang: str = "wgsl", alpha_expr: str = "brdf_mate
         return out + [f"    return {scale} * exp2(g);" if scale else "    return exp2(g);"]
 
     out = [sig_v + " {"] + body("view", alpha_expr) + ["}", "", sig_l + " {"]
-    if plan["need_h"]:
-        out.append(f"    {let}h = normalize(l + v);")
-    if plan["need_d"]:
-        out.append(f"    {let}d = brdf_difference_vector(l, h);")
+    out += projection_lines(lang, plan["projections"])
     out += body("light", None) + ["}"]
     return "\n".join(out) + "\n"
 
@@ -195,8 +259,6 @@ def shader_encoding(material, texture_format: str) -> str:
     """The shader's texel arithmetic for *material* in *texture_format*: ``"log8"`` (decode
     and exponentiate, :func:`log8_constants`) for a ``"log"`` FactoredBRDF, else ``"linear"``.
     Raises InputError when the format cannot store the model (``FactoredBRDF.check_format``)."""
-    from ..factor.model import FactoredBRDF
-
     if not isinstance(material, FactoredBRDF):
         return "linear"
     material.check_format(texture_format)
@@ -205,8 +267,6 @@ def shader_encoding(material, texture_format: str) -> str:
 
 def material_wgsl(material, encoding: str = "linear") -> str:
     """WGSL defining ``brdf_view``/``brdf_light`` (and bindings) for a renderer material."""
-    from .materials import LambertMaterial, TabulatedMaterial
-
     if isinstance(material, LambertMaterial):
         return source("lambert")
     if isinstance(material, TabulatedMaterial):
@@ -214,16 +274,21 @@ def material_wgsl(material, encoding: str = "linear") -> str:
     return factored_bindings_wgsl(material) + "\n" + factored_functions(material, encoding=encoding)
 
 
+def material_maps(material) -> list:
+    """The hemisphere maps a renderer material's shader reads (none for Lambert/tabulated)."""
+    if isinstance(material, (LambertMaterial, TabulatedMaterial)):
+        return []
+    return list(material.maps)
+
+
 def scene_wgsl(material, encoding: str = "linear") -> str:
     """The whole shader module (vertex, shading, G-buffer) for *material*."""
-    brdf = source("brdf_common") + "\n" + material_wgsl(material, encoding)
+    brdf = shader_header("wgsl", material_maps(material)) + "\n" + material_wgsl(material, encoding)
     return source("scene").replace("{{BRDF}}", brdf)
 
 
 def material_key(material, encoding: str = "linear") -> tuple:
     """Materials with equal keys share a shader (and pipeline)."""
-    from .materials import LambertMaterial, TabulatedMaterial
-
     if isinstance(material, LambertMaterial):
         return ("lambert",)
     if isinstance(material, TabulatedMaterial):
@@ -258,5 +323,5 @@ def standalone_wgsl(brdf, *, group: int = 0, encoding: str = "linear", texture_f
             "    return brdf_view(v) * brdf_light(l, v);\n"
             "}\n")
     return head + factored_bindings_wgsl(brdf, group=group, alpha_uniform=False) + "\n" + \
-        source("brdf_common") + "\n" + body + main
+        shader_header("wgsl", brdf.maps) + "\n" + body + main
 

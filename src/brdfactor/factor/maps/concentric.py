@@ -50,6 +50,57 @@ class ConcentricMap(HemisphereMap):
 
     map_name = "concentric"
     default_shrink = 1.0
+    wgsl = """\
+// Concentric equal-area map (Shirley & Chiu 1997, Clarberg 2008): the direction
+// drops to the disc point (x, y) / sqrt(1 + z), then the disc goes to the square.
+fn brdf_map_concentric(w: vec3<f32>, shrink: f32) -> vec2<f32> {
+    let q = 0.78539816339744831;  // pi / 4
+    let z = clamp(w.z, 0.0, 1.0);
+    let d = w.xy * (1.0 / sqrt(1.0 + z));
+    let r = length(d);
+    var phi = 0.0;
+    if (r > 0.0) {
+        phi = atan2(d.y, d.x);  // (-pi, pi]; atan2(0, 0) is undefined in WGSL
+    }
+    if (phi < -q) {
+        phi = phi + 8.0 * q;    // [-pi/4, 7 pi/4)
+    }
+    var ab: vec2<f32>;
+    if (phi < q) {
+        ab = vec2<f32>(r, r * phi / q);
+    } else if (phi < 3.0 * q) {
+        ab = vec2<f32>(r * (2.0 * q - phi) / q, r);
+    } else if (phi < 5.0 * q) {
+        ab = vec2<f32>(-r, -r * (phi - 4.0 * q) / q);
+    } else {
+        ab = vec2<f32>(-r * (6.0 * q - phi) / q, -r);
+    }
+    return 0.5 + 0.5 * shrink * ab;
+}
+"""
+    glsl = """\
+vec2 brdf_map_concentric(vec3 w, float shrink) {
+    const float q = 0.78539816339744831;
+    float z = clamp(w.z, 0.0, 1.0);
+    vec2 d = w.xy * (1.0 / sqrt(1.0 + z));
+    float r = length(d);
+    float phi = (r > 0.0) ? atan(d.y, d.x) : 0.0;
+    if (phi < -q) {
+        phi += 8.0 * q;
+    }
+    vec2 ab;
+    if (phi < q) {
+        ab = vec2(r, r * phi / q);
+    } else if (phi < 3.0 * q) {
+        ab = vec2(r * (2.0 * q - phi) / q, r);
+    } else if (phi < 5.0 * q) {
+        ab = vec2(-r, -r * (phi - 4.0 * q) / q);
+    } else {
+        ab = vec2(-r * (6.0 * q - phi) / q, -r);
+    }
+    return 0.5 + 0.5 * shrink * ab;
+}
+"""
 
     def _to_square(self, w):
         z = np.clip(w[:, 2], 0.0, 1.0)

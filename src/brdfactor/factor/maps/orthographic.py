@@ -18,6 +18,17 @@ class OrthographicMap(HemisphereMap):
 
     map_name = "orthographic"
     default_shrink = 1.0
+    wgsl = """\
+// Orthographic map: s,t = 1/2 + shrink/2 * (x, y).
+fn brdf_map_orthographic(w: vec3<f32>, shrink: f32) -> vec2<f32> {
+    return 0.5 + 0.5 * shrink * w.xy;
+}
+"""
+    glsl = """\
+vec2 brdf_map_orthographic(vec3 w, float shrink) {
+    return 0.5 + 0.5 * shrink * w.xy;
+}
+"""
 
     def _to_square(self, w):
         return w[:, :2].copy()

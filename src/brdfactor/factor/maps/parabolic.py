@@ -20,6 +20,17 @@ class ParabolicMap(HemisphereMap):
 
     map_name = "parabolic"
     default_shrink = 7.0 / 8.0
+    wgsl = """\
+// Parabolic map (Heidrich & Seidel 1998): s,t = 1/2 + shrink/2 * (x, y) / (1 + z).
+fn brdf_map_parabolic(w: vec3<f32>, shrink: f32) -> vec2<f32> {
+    return 0.5 + 0.5 * shrink * w.xy / (1.0 + w.z);
+}
+"""
+    glsl = """\
+vec2 brdf_map_parabolic(vec3 w, float shrink) {
+    return 0.5 + 0.5 * shrink * w.xy / (1.0 + w.z);
+}
+"""
 
     def _to_square(self, w):
         return w[:, :2] / (1.0 + w[:, 2:3])

@@ -1,5 +1,6 @@
 """Shader export: the WGSL compiles in wgpu and evaluates the model; the GLSL passes
-glslangValidator; textures and README are written; the CLI refuses non-factored input."""
+glslangValidator; textures and README are written; the CLI refuses non-factored input.
+Parametrised over every registered layout (LAYOUTS) and map (MAPS)."""
 import shutil
 import subprocess
 
@@ -8,7 +9,7 @@ import pytest
 from PIL import Image
 
 from brdfactor.directions import sample_pairs
-from brdfactor.factor import FactoredBRDF
+from brdfactor.factor import LAYOUTS, MAPS, FactoredBRDF
 from brdfactor.factor.texture import quantize_unorm8
 from brdfactor.testing import TOL
 
@@ -18,12 +19,16 @@ from .test_gpu_shader import product_bound
 GLSLANG = shutil.which("glslangValidator") or "/usr/bin/glslangValidator"
 
 
-def material(layout="pqpd", maps=("parabolic", "concentric", "orthographic"), interpolation="linear"):
+def material(layout="pqpd", maps=None, interpolation="linear"):
+    """A planted model; *maps* one map for every texture, or one per texture (default:
+    the registered maps in turn)."""
     from brdfactor.factor import get_layout
 
     n = get_layout(layout).n_textures
+    if maps is None:
+        maps = [MAPS.choices[k % len(MAPS)] for k in range(n)]
     return FactoredBRDF([smooth_texture(12 + 4 * k, 20 + k) for k in range(n)], [2.5, 1.5, 0.75],
-                        layout, list(maps[:n]), name="planted", interpolation=interpolation)
+                        layout, maps, name="planted", interpolation=interpolation)
 
 
 def test_wgsl_export_writes_log8_codes_and_their_parameters(tmp_path):
@@ -67,14 +72,15 @@ def test_wgsl_export_writes_files_and_textures(tmp_path):
 
 
 @pytest.mark.gpu
-@pytest.mark.parametrize("layout", ["pqp", "hd", "pqpd"])
-def test_exported_wgsl_compiles_and_is_the_model(tmp_path, layout):
+@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("map_name", MAPS.choices)
+def test_exported_wgsl_compiles_and_is_the_model(tmp_path, layout, map_name):
     gpu_or_skip()
     from brdfactor.render.gpu import get_device
     from brdfactor.render.evaluate import gpu_eval
     from brdfactor.render.export import export_wgsl
 
-    fac = material(layout, interpolation="log")
+    fac = material(layout, map_name, interpolation="log")
     export_wgsl(fac, tmp_path)  # a log model exports log8 by default
     code = (tmp_path / "brdf_factored.wgsl").read_text()
     assert "exp2(g)" in code
@@ -105,11 +111,13 @@ def _validate(path, *extra):
 
 @pytest.mark.skipif(not shutil.which("glslangValidator") and not __import__("os").path.exists(GLSLANG),
                     reason="glslangValidator is not installed")
-@pytest.mark.parametrize("layout", ["pqp", "pqr", "hd", "pqpd", "pp"])
-def test_glsl_export_passes_glslang(tmp_path, layout):
+@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("map_name", MAPS.choices)
+@pytest.mark.parametrize("interpolation", ["log", "linear"])
+def test_glsl_export_passes_glslang(tmp_path, layout, map_name, interpolation):
     from brdfactor.render.glsl import export_glsl
 
-    fac = material(layout, interpolation="log" if layout in ("pqp", "hd") else "linear")
+    fac = material(layout, map_name, interpolation=interpolation)
     files = export_glsl(fac, tmp_path)
     assert "brdf_factored.glsl" in files and "example.frag" in files
     frag = tmp_path / "example.frag"
@@ -138,8 +146,10 @@ void main() {
 
 @pytest.mark.gpu
 @pytest.mark.skipif(not __import__("os").path.exists(GLSLANG), reason="glslangValidator is not installed")
-@pytest.mark.parametrize("layout, fmt", [("pqp", "log8"), ("hd", "float16"), ("pqpd", "log8")])
-def test_exported_glsl_evaluates_the_model(tmp_path, layout, fmt):
+@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("map_name", MAPS.choices)
+@pytest.mark.parametrize("fmt", ["log8", "float16"])
+def test_exported_glsl_evaluates_the_model(tmp_path, layout, map_name, fmt):
     """Compile the exported GLSL (as Vulkan GLSL, combined samplers split into
     texture + sampler, which WebGPU needs) to SPIR-V and run it in wgpu."""
     import re
@@ -148,7 +158,7 @@ def test_exported_glsl_evaluates_the_model(tmp_path, layout, fmt):
     from brdfactor.render.glsl import standalone_glsl
     from brdfactor.render.evaluate import gpu_eval
 
-    fac = material(layout, interpolation="log" if fmt == "log8" else "linear")
+    fac = material(layout, map_name, interpolation="log" if fmt == "log8" else "linear")
     lib = re.sub(r"layout\(binding = (\d+)\) uniform sampler2D (brdf_tex\d+);",
                  lambda m: f"layout(set = 0, binding = {int(m.group(1)) + 1}) uniform texture2D {m.group(2)}_t;\n"
                            f"#define {m.group(2)} sampler2D({m.group(2)}_t, brdf_smp)",

@@ -1,18 +1,24 @@
 """The generated WGSL BRDF function, evaluated on the GPU at random direction pairs,
-against ``FactoredBRDF.eval`` with the same texture quantisation — every layout and
-map. The error allowed per texture lookup is TOL["gpu_lookup_*"] (absolute), which
-bounds the product's error factor by factor."""
+against ``FactoredBRDF.eval`` with the same texture quantisation — every registered
+layout (LAYOUTS) and map (MAPS, at its default shrink and at another). The error
+allowed per texture lookup is TOL["gpu_lookup_*"] (absolute), which bounds the
+product's error factor by factor."""
 import numpy as np
 import pytest
 
 from brdfactor.directions import sample_pairs
-from brdfactor.factor import LAYOUTS, FactoredBRDF, get_layout
+from brdfactor.factor import LAYOUTS, MAPS, FactoredBRDF, get_layout
 from brdfactor.factor.texture import quantize_float16, quantize_unorm8
 from brdfactor.testing import TOL
 
 from .scenes import gpu_or_skip, smooth_texture
 
 pytestmark = pytest.mark.gpu
+
+
+def map_specs() -> list:
+    """Every registered map at its default shrink, and at a shrink it does not default to."""
+    return [*MAPS.choices, *(f"{m}:shrink={0.875 if MAPS[m].default_shrink == 1 else 1}" for m in MAPS.choices)]
 
 
 def product_bound(fac, wi, wo, quantize, delta):
@@ -38,8 +44,8 @@ def product_bound(fac, wi, wo, quantize, delta):
     return fac.alpha * (hi - lo) + 1e-5 * fac.alpha * lo  # + float32 arithmetic
 
 
-@pytest.mark.parametrize("layout", sorted(LAYOUTS))
-@pytest.mark.parametrize("map_spec", ["parabolic", "parabolic:shrink=1", "orthographic", "concentric"])
+@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("map_spec", map_specs())
 @pytest.mark.parametrize("interpolation, texture_format",
                          [("log", "log8"), ("log", "float16"), ("linear", "unorm8"), ("linear", "float16")])
 def test_wgsl_function_is_the_model(layout, map_spec, interpolation, texture_format):
