@@ -4,7 +4,12 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import zipfile
 from pathlib import Path
+
+import numpy as np
+
+from .errors import FileFormatError
 
 
 @contextlib.contextmanager
@@ -42,7 +47,6 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 
 def savez_atomic(path: str | os.PathLike, **arrays) -> None:
     """``numpy.savez_compressed`` to *path*, atomically (no pickles: plain arrays only)."""
-    import numpy as np
 
     with atomic_path(path, suffix=".npz") as tmp:
         with open(tmp, "wb") as fh:
@@ -51,11 +55,6 @@ def savez_atomic(path: str | os.PathLike, **arrays) -> None:
 
 def load_npz(path: str | os.PathLike):
     """Load a user ``.npz`` safely (``allow_pickle=False``), naming the file on failure."""
-    import zipfile
-
-    import numpy as np
-
-    from .errors import FileFormatError
 
     path = Path(path)
     if not path.is_file():

@@ -1,6 +1,11 @@
 """``brdfactor eval SOURCE --in DIRS.npz --out VALUES.npz``."""
 from __future__ import annotations
 
+from .._io import load_npz, savez_atomic
+from ..base.source import check_directions
+from ..errors import FileFormatError
+from ..registry import open_source
+
 
 def register(sub):
     p = sub.add_parser("eval", help="evaluate a source (or factor file) at given directions",
@@ -14,11 +19,6 @@ def register(sub):
 
 
 def run(args) -> int:
-    from .._io import load_npz, savez_atomic
-    from ..base.source import check_directions
-    from ..errors import FileFormatError
-    from ..registry import open_source
-
     src = open_source(args.source)
     z = load_npz(args.inp)
     for key in ("wi", "wo"):

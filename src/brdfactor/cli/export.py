@@ -8,6 +8,12 @@ overrides) — and a README.md on the bindings, the frame convention and the inp
 """
 from __future__ import annotations
 
+from ..errors import InputError
+from ..factor.model import FactoredBRDF
+from ..registry import open_source
+from ..render.export import export_wgsl
+from ..render.glsl import export_glsl
+
 
 def register(sub):
     p = sub.add_parser("export", help="export a factor file as a WGSL or GLSL shader with its textures",
@@ -25,12 +31,6 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..errors import InputError
-    from ..factor.model import FactoredBRDF
-    from ..registry import open_source
-    from ..render.glsl import export_glsl
-    from ..render.export import export_wgsl
-
     if not (args.wgsl or args.glsl):
         raise InputError("nothing to do: give --wgsl DIR and/or --glsl DIR")
     brdf = open_source(args.file)

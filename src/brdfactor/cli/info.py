@@ -10,6 +10,10 @@ from __future__ import annotations
 import json
 import os
 
+from .._json import to_jsonable
+from ..factor.model import FactoredBRDF
+from ..registry import detect_format, open_source
+
 
 def register(sub):
     p = sub.add_parser("info", help="describe a source or factor file",
@@ -24,9 +28,6 @@ def register(sub):
 
 def describe(spec) -> dict:
     """The JSON-able description ``brdfactor info`` prints."""
-    from .._json import to_jsonable
-    from ..factor.model import FactoredBRDF
-    from ..registry import detect_format, open_source
 
     src = open_source(spec)
     d = dict(src.info())

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -50,7 +51,6 @@ def main(argv=None) -> int:
         print(f"brdfactor {args.command}: error: {name}: {exc.strerror}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `brdfactor info X | head`: not an error
-        import os
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0

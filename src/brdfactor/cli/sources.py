@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 
+from ..registry import formats, models, presets
+
 
 def register(sub):
     p = sub.add_parser("sources", help="list file formats, analytic models and presets",
@@ -13,8 +15,6 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..registry import formats, models, presets
-
     fm, ms, ps = formats(), models(), presets()
     if args.json:
         print(json.dumps({

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import unknown_choice
+from .rusinkiewicz import from_rusinkiewicz
 from .spherical import from_spherical
 
 
@@ -68,7 +70,6 @@ def sample_pairs(n: int, method: str = "uniform", seed=0):
         a = sample_stratified_hemisphere(nt, max(1, n // nt), rng)[:n]
         b = sample_stratified_hemisphere(nt, max(1, n // nt), rng)[:n]
         return a[rng.permutation(len(a))], b[rng.permutation(len(b))]
-    from ..errors import unknown_choice
     raise unknown_choice("sampling method", method, ["uniform", "cosine", "stratified"])
 
 
@@ -84,7 +85,6 @@ def merl_grid(*, centers: bool = True):
         (index = φd + 180·θd + 180·90·θh).
     theta_h, theta_d, phi_d : (1_458_000,) arrays
     """
-    from .rusinkiewicz import from_rusinkiewicz
 
     off = 0.5 if centers else 0.0
     i = np.arange(90)

@@ -73,7 +73,7 @@ PAYLOAD_ENCODINGS = ("raw", "zlib")
 
 
 # --------------------------------------------------------------------------- save
-def _check_model(fac) -> None:
+def check_model(fac) -> None:
     # duck-typed: this module is below the model (FactoredBRDF.save calls it)
     if not all(hasattr(fac, a) for a in ("textures", "alpha", "layout", "maps", "interpolation", "meta")):
         raise InputError(f"expected a FactoredBRDF, got {type(fac).__name__}")
@@ -94,7 +94,7 @@ def _check_model(fac) -> None:
 
 def to_bytes(fac, *, dtype: str = "float64", compress: bool = False) -> bytes:
     """The ``.bfac`` bytes of *fac* (validated first; see the module docstring)."""
-    _check_model(fac)
+    check_model(fac)
     code = {"float64": "<f8", "float32": "<f4", "<f8": "<f8", "<f4": "<f4"}.get(str(dtype))
     if code is None:
         raise InputError(f"dtype must be 'float64' or 'float32', got {dtype!r}")

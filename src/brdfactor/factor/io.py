@@ -18,7 +18,7 @@ import numpy as np
 
 from .._io import write_bytes_atomic
 from ..errors import BRDFactorError, FileFormatError, InputError
-from .bfac import (DTYPES, MAGIC, MAX_HEADER, MAX_SIDE, MAX_TEXTURE_BYTES, PAYLOAD_ENCODINGS, PREFIX, SUFFIX,
+from .bfac import (DTYPES, MAGIC, check_model, MAX_HEADER, MAX_SIDE, MAX_TEXTURE_BYTES, PAYLOAD_ENCODINGS, PREFIX, SUFFIX,
                    VERSION, save, to_bytes)
 from .layout import Layout
 from .layouts import LAYOUTS
@@ -152,7 +152,7 @@ def check_2001(fac: FactoredBRDF) -> None:
     """Raise InputError unless *fac* fits the 2001 database layout
     (layout pqp, parabolic maps with shrink 7/8, square textures of one size,
     no extra term)."""
-    _check_model(fac)
+    check_model(fac)
     if fac.interpolation != "linear":
         raise InputError("the 2001 database is rendered with linear texture lookups; this model uses "
                          f"{fac.interpolation!r} interpolation (fit it with interpolation='linear')")

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .smoothness import laplacian
+
 
 def errors(f_hat: np.ndarray, f: np.ndarray, valid: np.ndarray | None = None, wi=None, wo=None) -> dict:
     """The metrics above, as a dict of floats (plus ``count``, the valid entries).
@@ -57,7 +59,6 @@ def evaluate(fac, wi, wo, f, valid=None) -> dict:
 
 def laplacian_energy(fac) -> float:
     """:math:`\\sum_t \\|L \\log T_t\\|^2` over textures and channels (smoothness of a fit)."""
-    from .smoothness import laplacian
 
     e = 0.0
     for t in fac.textures:

@@ -35,6 +35,7 @@ the local sampling density), and never leaves the range of the measured values.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 #: distance below which a query is taken to coincide with a measurement
 EXACT = 1e-12
@@ -63,7 +64,6 @@ class ScatteredInterpolant:
 
     def __init__(self, wi, wo, f, valid, *, reciprocal: bool = True, isotropic: bool = False,
                  k: int = 8, power: float = 2.0):
-        from scipy.spatial import cKDTree
 
         self.isotropic = bool(isotropic)
         x = self.embed(wi, wo)

@@ -9,18 +9,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..factor.io import MAGIC, load
 from ..registry import Format
 
 
 def _sniff(path: Path, head: bytes) -> bool:
-    from ..factor.io import MAGIC
-
     return head.startswith(MAGIC)
 
 
 def _open(path: Path, member):
-    from ..factor.io import load
-
     return load(path)
 
 

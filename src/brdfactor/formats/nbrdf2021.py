@@ -58,11 +58,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .._threads import blas_threads
-
 from .._optional import require
+from .._threads import blas_threads
 from ..base.source import BRDFSource
-from ..errors import FileFormatError, InputError
+from ..errors import FileFormatError, InputError, unknown_choice
 from ..registry import Format
 
 HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
@@ -179,7 +178,6 @@ class NeuralBRDF(BRDFSource):
 
     def __init__(self, weights, name: str = "nbrdf", phi_d: str = "symmetric", path=None):
         if phi_d not in MODES:
-            from ..errors import unknown_choice
             raise unknown_choice("phi_d mode", phi_d, MODES)
         self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
         for w, (nm, shape) in zip(self.weights, LAYERS):

@@ -60,10 +60,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..directions.spherical import half_vector
 from ..errors import FileFormatError
 from ..factor.layout import Layout
 from ..factor.maps import ParabolicMap
 from ..factor.model import FactoredBRDF
+from ..factor.texture import sample_texture
 from ..registry import Format
 
 #: layout of a specular-only (flag 2) material: one h-map
@@ -86,8 +88,6 @@ class ShmediaBRDF(FactoredBRDF):
     def _eval(self, wi, wo):
         f = super()._eval(wi, wo)
         if self.specular is not None and self.specular_weight != 0.0:
-            from ..directions.spherical import half_vector
-            from ..factor.texture import sample_texture
             st = self.maps[0].forward(half_vector(wi, wo))
             f = f + self.specular_weight * sample_texture(self.specular, st)
         return f

@@ -9,8 +9,11 @@ horizon (they are only seen through bilinear filtering at the edge).
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+from .._io import atomic_path
 from .._optional import require
 
 
@@ -29,11 +32,8 @@ def texture_image(tex: np.ndarray, scale: int = 8, log: bool = False) -> np.ndar
 
 def save_texture_pngs(fac, directory, scale: int = 8) -> list:
     """Write each texture as an enlarged 8-bit PNG ``<name>.png``; returns the paths."""
-    from pathlib import Path
 
     from PIL import Image
-
-    from .._io import atomic_path
 
     paths = []
     for name, tex in zip(fac.layout.texture_names, fac.textures):
@@ -91,8 +91,6 @@ def plot_factor_maps(fac, path=None, *, title: str | None = None, log: bool = Fa
         f"{fac.layout.texture_names[t]}({p})" for p, t in fac.layout.factors), fontsize=10)
     fig.tight_layout()
     if path is not None:
-        from .._io import atomic_path
-
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=120, format="png")
     return fig

@@ -21,6 +21,7 @@ import numpy as np
 
 from .._io import atomic_path
 from ..errors import FileFormatError, InputError
+from .metrics import abs_error_map
 
 #: the built-in ramp: (position, RGB) stops, black -> red -> yellow -> white
 _RAMP = np.array([[0.0, 0.0, 0.0, 0.0], [0.35, 0.75, 0.05, 0.1], [0.7, 1.0, 0.8, 0.1],
@@ -124,7 +125,6 @@ def difference_image(reference, test, *, scale: float | None = None) -> np.ndarr
     """Heat map of the mean absolute per-pixel difference of two display images,
     ``(H, W, 3)`` uint8 (``scale`` = the difference shown as white; default: 99th
     percentile)."""
-    from .metrics import abs_error_map
 
     r = np.asarray(reference)
     t = np.asarray(test)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._optional import require
 from ..errors import InputError
 
 
@@ -112,7 +113,6 @@ def flip(reference, test, mask=None, *, ppd: float = 67.0):
     MissingDependencyError
         ``flip-evaluator`` is not installed.
     """
-    from .._optional import require
 
     fl = require("flip_evaluator", "the FLIP image metric")
     ims = []

@@ -36,10 +36,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._optional import require
 from ..errors import InputError, unknown_choice
 from ..factor.model import FactoredBRDF
+from ..factor.texture import LOG8_FLOOR, encode_log8
+from .gpu import get_device
 from .materials import LambertMaterial, TabulatedMaterial
 from .scene import Camera, GBuffer, Light
+from .shaders import ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, log8_constants, material_key, scene_wgsl, shader_encoding
 
 #: renderer texture formats of factor textures -> the WebGPU format they upload as
 TEXTURE_FORMATS = {"log8": "rgba8unorm", "unorm8": "rgba8unorm", "float16": "rgba16float"}
@@ -111,13 +115,9 @@ def upload_texture_2d(device, data: np.ndarray, texture_format: str = "unorm8", 
         raise unknown_choice("texture format", texture_format, TEXTURE_FORMATS)
     h, w, _ = data.shape
     if interpolation == "log" and texture_format == "float16":
-        from ..factor.texture import LOG8_FLOOR
-
         data = np.log(np.maximum(data, LOG8_FLOOR))
     rgba = np.concatenate([data, np.ones((h, w, 1))], axis=2)
     if texture_format == "log8":
-        from ..factor.texture import encode_log8
-
         arr = np.concatenate([encode_log8(data)[0], np.full((h, w, 1), 255, np.uint8)], axis=2)
     elif texture_format == "unorm8":
         arr = np.round(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8)
@@ -159,8 +159,6 @@ class Renderer:
 
     def __init__(self, *, texture_format: str | None = DEFAULT_TEXTURE_FORMAT, hdr_format: str = "rgba16float",
                  msaa: int = 1, cull: str = "back", device=None):
-        from .._optional import require
-        from .gpu import get_device
 
         self.wgpu = require("wgpu", "GPU rendering")
         if texture_format is not None and texture_format not in TEXTURE_FORMATS:
@@ -281,7 +279,6 @@ class Renderer:
         hit = self._materials.get(key)
         if hit is not None and hit[0] is material:
             return hit[1]
-        from .shaders import ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, log8_constants, material_key, shader_encoding
 
         if not isinstance(material, (FactoredBRDF, LambertMaterial, TabulatedMaterial)):
             raise InputError(f"cannot render a {type(material).__name__}: use a FactoredBRDF, a "
@@ -333,8 +330,6 @@ class Renderer:
         return gm
 
     def _build_pipelines(self, material, layout_entries, *, gbuffer: bool = False, encoding: str = "linear"):
-        from .shaders import scene_wgsl
-
         d = self.device
         module = d.create_shader_module(code=scene_wgsl(material, encoding))
         group1_layout = d.create_bind_group_layout(entries=layout_entries)

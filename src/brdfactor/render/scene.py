@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import unknown_choice
+
 
 @dataclass
 class Light:
@@ -124,6 +126,5 @@ def tonemap(radiance: np.ndarray, exposure: float = 1.0, operator: str = "reinha
     elif operator == "clamp":
         x = np.minimum(x, 1.0)
     else:
-        from ..errors import unknown_choice
         raise unknown_choice("tone map", operator, ["reinhard", "clamp"])
     return srgb_encode(x)

@@ -4,6 +4,8 @@ optional heavy extras. Measured from the source with :mod:`ast`, so a regression
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -141,13 +143,10 @@ def test_no_import_cycle_between_modules():
     assert not cycles, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
 
 
-@pytest.mark.parametrize("module", ["brdfactor", "brdfactor.cli.main"])
-def test_core_imports_need_no_optional_extra(module):
-    """`import brdfactor` and the CLI entry point load without importing any heavy extra."""
-    import subprocess
-    import sys
-
-    code = (f"import sys, {module}; heavy = sorted(m for m in {sorted(LAZY_OK - {'PIL', 'pytest'})!r} "
+@pytest.mark.parametrize("statement", ["import brdfactor", "from brdfactor.cli.main import build_parser; build_parser()"])
+def test_core_imports_need_no_optional_extra(statement):
+    """`import brdfactor` and building the whole command line load no heavy extra."""
+    code = (f"import sys; {statement}; heavy = sorted(m for m in {sorted(LAZY_OK - {'PIL', 'pytest'})!r} "
             "if m in sys.modules); print(heavy); sys.exit(1 if heavy else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
