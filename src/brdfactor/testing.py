@@ -1,13 +1,27 @@
-"""Shared test support: tolerances (kept in one place) and the shared data folder.
+"""Shared test support: tolerances (kept in one place), the shared data folder and
+the skip policy.
 
-Tests that need ``../shared/data`` call :func:`shared_path`; it skips when the data
-is absent, except when ``BRDFACTOR_REQUIRE_SHARED=1`` (set by CI), where a missing
-file fails the test instead.
+Tests that need ``../shared/data`` call :func:`shared_path`; tests that need something
+else that may be absent (a program, an adapter, an optional package) call
+:func:`unavailable`. Both skip, except when ``BRDFACTOR_REQUIRE_SHARED=1`` (set by CI,
+:func:`required`), where they fail the test instead. In CI every other skip fails as
+well (test-level and module-level, e.g. ``pytest.importorskip``: the hooks in
+``brdfactor/conftest.py``) unless its reason matches one of :data:`EXPECTED_SKIPS`.
 """
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
+
+#: environment variable that turns skips into failures (CI)
+REQUIRE_ENV = "BRDFACTOR_REQUIRE_SHARED"
+
+#: reasons (regular expressions, ``re.search``) of skips that are expected even in CI:
+#: they follow from what is tested, not from what is installed
+EXPECTED_SKIPS = (
+    r"does not claim reciprocity",  # models/tests/test_properties.py: reciprocity only where claimed
+)
 
 #: relative tolerances used across the test suite
 TOL = {
@@ -24,12 +38,23 @@ TOL = {
     "merl_cell_weights": 1e-3,  # MERL cell measures over above-horizon centres vs 4*pi^2
     "scattered_interp": 1e-12,  # scattered interpolant at its own samples / swapped pairs
     "planted_fit": 1e-3,       # relative RMS of recovering planted factors
+    "lookup_exact": 1e-12,     # FactoredBRDF.eval vs an independent GPU-lookup reimplementation (relative)
+    "cv_exact": 1e-3,          # pooled held-out rel RMS when the data lie in the model class
+    "cv_exact_max": 5e-2,      # ... and its largest held-out relative error (sparse rim texels; a misaligned
+                               # prediction is off by O(1))
+    "validation_agree": 0.1,   # a reported validation error vs an independent recomputation (relative)
+    "beat_constant": 0.75,     # a fit's error must be below this x the best constant predictor's
     "solver_agree": 1e-4,      # solvers reach the same solution
     "gpu_cpu_psnr": 45.0,      # dB: GPU render vs CPU shading of the same G-buffer
     "gpu_lookup_unorm8": 1 / 255,  # abs error of one rgba8unorm bilinear lookup (lavapipe filters in 8 bits)
     "gpu_lookup_log8": 1 / 255,  # abs error of one filtered log8 code in [0, 1] (as unorm8)
     "gpu_lookup_float16": 1 / 512,  # abs error of one rgba16float lookup (GPUs weight with 8 fractional bits)
-    "gpu_lambert_psnr": 50.0,  # dB: factored Lambertian / tabulated constant vs analytic Lambertian image
+    "shader_map_twin": 1e-5,   # abs (s, t): a map's WGSL/GLSL twin on the GPU vs forward (float32; lavapipe's
+                               # atan2 — Vulkan allows atan 4096 ulp, a hardware driver may need more)
+    "shader_projection_twin": 2e-6,  # abs: h and d computed by the generated shader vs project (float32)
+    "gpu_lambert_psnr": 58.0,  # dB: factored Lambertian / tabulated constant vs analytic Lambertian image
+                               # (lavapipe: 61.6; an 8-bit image of a 1 % albedo error scores 56.4, 0.5 %: 59.6)
+    "gpu_lambert_albedo": 1e-2,  # the albedo error gpu_lambert_psnr must reject (checked in the test)
     "gpu_tabulated_psnr": 40.0,  # dB: 45x45x8 Rusinkiewicz table of a smooth isotropic BRDF vs the BRDF
     "mesh_frame": 1e-5,        # float32 mesh frames: | |n| - 1 |, | |t| - 1 |, |t . n|
     "uv_tangent": 2.0,         # UV sphere: 1 - t_Lengyel . t_analytic <= this / res^2 (off the poles)
@@ -57,14 +82,29 @@ def shared_root() -> Path:
     return Path.cwd().parent / "shared" / "data"
 
 
-def shared_path(*parts: str) -> Path:
-    """Path of a file under the shared data folder; skip (or fail in CI) if absent."""
+def required() -> bool:
+    """True when skips are failures (``BRDFACTOR_REQUIRE_SHARED=1``, CI)."""
+    return os.environ.get(REQUIRE_ENV) == "1"
+
+
+def expected_skip(reason: str) -> bool:
+    """True when a skip with this *reason* is allowed in CI (:data:`EXPECTED_SKIPS`)."""
+    return any(re.search(p, reason or "") for p in EXPECTED_SKIPS)
+
+
+def unavailable(msg: str):
+    """Skip the calling test because *msg* (something it needs is absent); in CI
+    (:func:`required`) fail it instead. Never returns."""
     import pytest
 
+    if required():
+        pytest.fail(f"{msg} ({REQUIRE_ENV}=1)")
+    pytest.skip(msg)
+
+
+def shared_path(*parts: str) -> Path:
+    """Path of a file under the shared data folder; skip (or fail in CI) if absent."""
     p = shared_root().joinpath(*parts)
     if not p.exists():
-        msg = f"shared data {p} is absent"
-        if os.environ.get("BRDFACTOR_REQUIRE_SHARED") == "1":
-            pytest.fail(msg + " (BRDFACTOR_REQUIRE_SHARED=1)")
-        pytest.skip(msg)
+        unavailable(f"shared data {p} is absent")
     return p

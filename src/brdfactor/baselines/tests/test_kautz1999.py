@@ -184,12 +184,20 @@ def test_bad_options():
 
 
 def test_scattered_source_through_its_interpolant():
+    """A 1-term 8x8 fit of a scattered source (CURET, through its interpolant) follows
+    the measurements: it beats the best constant predictor (in log RMSE: the per-channel
+    geometric mean) by a margin. (The (ωi, ωo) parameterisation does not: on CURET #1 it
+    scores 0.356 against the constant's 0.376; half/difference scores 0.257.)"""
+    from brdfactor.factor.metrics import errors
+
     path = shared_path("curet", "abrdf.dat")
     src = brdfactor.open_source(f"{path}#1")
-    fit = fit_kautz_mccool(src, terms=1, resolution=8)
+    fit = fit_kautz_mccool(src, terms=1, resolution=8, param="halfdiff")
     wi, wo = sample_pairs(200, seed=2)
     assert np.all(np.isfinite(fit.eval(wi, wo)))
     s = src.samples()
     f, ok = s.f, s.valid
-    err = np.abs(fit.eval(s.wi, s.wo) - f)[ok] / f[ok]
-    assert np.median(err) < 0.5  # a 1-term 8x8 fit follows the measurements roughly
+    const = np.array([np.exp(np.mean(np.log(f[ok[:, ch], ch]))) for ch in range(3)])
+    e_const = errors(np.broadcast_to(const, f.shape), f, ok)["log_rmse"]
+    e_fit = errors(fit.eval(s.wi, s.wo), f, ok)["log_rmse"]
+    assert e_fit < TOL["beat_constant"] * e_const, (e_fit, e_const)

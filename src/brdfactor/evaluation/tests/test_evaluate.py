@@ -102,6 +102,10 @@ def test_cross_validated_evaluate_curet():
     ins = evaluate(src, model, image_size=24)
     assert ins["validation"]["kind"].startswith("205 measurements (not held out")
     assert res["rel_rms_float"] > ins["rel_rms_float"]
+    # both against the measurements themselves: the in-sample figure recomputed here
+    ok = ss.valid
+    mine = np.sqrt(np.mean(((model.eval(ss.wi, ss.wo) - ss.f)[ok] / ss.f[ok]) ** 2))
+    assert ins["rel_rms_float"] == pytest.approx(mine, rel=1e-9) and mine > 0.05
     # the training source of a fold knows only its rows
     tr = TrainingSource(subset(ss, np.arange(100)), src)
     assert len(tr.samples()) == 100 and "training folds" in tr.name

@@ -3,7 +3,6 @@ Chromium), a metrics row per method with the true best highlighted, atomic outpu
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -16,7 +15,7 @@ import pytest
 
 import brdfactor
 from brdfactor.evaluation import figures, report
-from brdfactor.testing import TOL
+from brdfactor.testing import TOL, unavailable
 
 METHODS = ("paper", "svd1")
 #: small and fast: the page's structure, not the fits' quality, is under test
@@ -166,9 +165,7 @@ CHECK = ('<script>window.addEventListener("load",function(){var a=document.image
 def test_chromium_loads_every_image(built):
     browser = _chromium()
     if browser is None:
-        if os.environ.get("BRDFACTOR_REQUIRE_SHARED") == "1":
-            pytest.fail("chromium is not installed (BRDFACTOR_REQUIRE_SHARED=1)")
-        pytest.skip("chromium is not installed")
+        unavailable("chromium is not installed")
     out, _ = built
     text = (out / "index.html").read_text(encoding="utf-8")
     n_img = text.count("<img ")

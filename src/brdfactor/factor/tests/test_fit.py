@@ -71,8 +71,11 @@ def test_satin_2001_maps_are_recovered():
     """The Waterloo database's satin (the 2001 method's own output) refitted at the
     same resolution and map reproduces itself."""
     satin = _satin()
-    fac = fit(satin, resolution=32, samples=40_000, lam=1e-6, refine=2, progress=False, validation=20_000)
-    assert fac.meta["errors"]["validation"]["float"]["rel_rms"] <= TOL["planted_fit"]
+    fac = fit(satin, resolution=32, samples=40_000, lam=1e-6, refine=2, **FAST)
+    # judged at fresh directions against fresh evaluations of the database model, not by
+    # the fit's own report
+    wi, wo = sample_pairs(20_000, seed=13)
+    assert rel_rms(fac.eval(wi, wo), satin.eval(wi, wo)) <= TOL["planted_fit"]
 
 
 def test_gauge_is_fixed_and_the_product_unique():

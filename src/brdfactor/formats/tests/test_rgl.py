@@ -3,7 +3,6 @@ plugin, BRDF properties, native samples, the Marginal2D warp, and whole-file val
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 import pytest
@@ -16,7 +15,7 @@ from brdfactor.errors import FileFormatError
 from brdfactor.formats._marginal2d import Marginal2D
 from brdfactor.formats._tensor_file import encode_tensor_file, read_tensor_file
 from brdfactor.formats.rgl2018 import RGLSource
-from brdfactor.testing import TOL, shared_path
+from brdfactor.testing import TOL, shared_path, unavailable
 
 MATERIALS = ["aurora_white", "cc_green_malachite", "chm_light_blue", "chm_mint", "chm_orange",
              "irid_flake_paint1_fine", "vch_golden_yellow"]
@@ -31,9 +30,7 @@ def _mitsuba():
     try:
         import mitsuba as mi
     except ImportError:
-        if os.environ.get("BRDFACTOR_REQUIRE_SHARED") == "1":
-            pytest.fail("mitsuba is not installed (BRDFACTOR_REQUIRE_SHARED=1)")
-        pytest.skip("mitsuba is not installed")
+        unavailable("mitsuba is not installed")
     mi.set_variant("scalar_rgb")
     return mi
 
@@ -316,6 +313,41 @@ def test_container_validation(tmp_path):
     p.write_bytes(bytes(bad))
     with pytest.raises(FileFormatError, match="unknown dtype code 42"):
         RGLSource(p)
+
+
+def test_tensor_file_table_and_ranges(tmp_path):
+    import struct
+
+    from brdfactor.formats._tensor_file import encode_tensor_file, read_tensor_file
+
+    fields = {"a": np.arange(6, dtype="<f4").reshape(2, 3), "empty": np.zeros((0, 4), "u1"),
+              "c": np.array([1, -2, 3], "<i8")}
+    data = encode_tensor_file(fields)
+    back = read_tensor_file("x", data)
+    assert list(back) == list(fields)
+    for k, v in fields.items():
+        assert back[k].dtype == v.dtype and back[k].shape == v.shape
+        np.testing.assert_array_equal(back[k], v)
+    # entry 0 is "a": name length at 18, name at 20, (ndim, dtype, offset) at 21
+    bad = bytearray(data)
+    bad[20:21] = b"c"  # "a" renamed to "c": the second "c" is a duplicate
+    with pytest.raises(FileFormatError, match="'c' appears twice"):
+        read_tensor_file("x", bytes(bad))
+    bad = bytearray(data)
+    bad[20] = 0xE9
+    with pytest.raises(FileFormatError, match="entry 0 has a non-ASCII name"):
+        read_tensor_file("x", bytes(bad))
+    c_offset = back["c"].ctypes.data - np.frombuffer(data, "u1").ctypes.data
+    bad = bytearray(data)
+    struct.pack_into("<Q", bad, 24, c_offset)  # "a" moved onto "c"
+    with pytest.raises(FileFormatError, match="'a' and 'c' overlap|'c' and 'a' overlap"):
+        read_tensor_file("x", bytes(bad))
+    bad = bytearray(data)
+    struct.pack_into("<Q", bad, 24, 8)  # "a" inside the field table
+    with pytest.raises(FileFormatError, match="'a' starts at byte 8, inside the field table"):
+        read_tensor_file("x", bytes(bad))
+    with pytest.raises(FileFormatError, match="entry 0 \\(name\\) runs past the end"):
+        read_tensor_file("x", data[:20])
 
 
 _HEAD = None

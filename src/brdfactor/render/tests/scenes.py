@@ -2,13 +2,12 @@
 G-buffer (with ``BRDFSource.eval`` and ``scene.tonemap``), planted materials, PSNR."""
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
 from brdfactor.render.mesh import Mesh
 from brdfactor.render.scene import Camera, Light, tonemap
+from brdfactor.testing import unavailable
 
 
 def gpu_or_skip():
@@ -18,9 +17,7 @@ def gpu_or_skip():
     try:
         return gpu.get_device()
     except Exception as exc:  # no adapter / no wgpu
-        if os.environ.get("BRDFACTOR_REQUIRE_SHARED") == "1":
-            pytest.fail(f"no wgpu adapter: {exc}")
-        pytest.skip(f"no wgpu adapter: {exc}")
+        unavailable(f"no wgpu adapter: {exc}")
 
 
 def uv_sphere(n_phi: int = 48, n_theta: int = 24, radius: float = 1.0) -> Mesh:

@@ -61,6 +61,10 @@ def test_factored_lambertian_matches_the_analytic_image(renderer, scene):
     mesh, cam, gb = scene
     lights = some_lights(3)
     expect = lambert_image(gb, cam, lights)
+    # the limit has teeth: an 8-bit image of the analytic Lambertian with a
+    # TOL["gpu_lambert_albedo"] (1 %) albedo error scores below it
+    wrong = lambert_image(gb, cam, lights, ALBEDO * (1 + TOL["gpu_lambert_albedo"]))
+    assert psnr(np.round(255 * wrong) / 255, expect) < TOL["gpu_lambert_psnr"]
     fac = FactoredBRDF([np.ones((8, 8, 3)), np.ones((8, 8, 3))], ALBEDO / np.pi, "pqp", "parabolic")
     for mat in (fac, LambertMaterial(ALBEDO)):
         res = renderer.render(mesh, mat, cam, lights)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from brdfactor.cli.view import EXPOSURE_STEP, ViewState
+from brdfactor.testing import unavailable
 
 from .scenes import smooth_texture
 
@@ -61,7 +62,7 @@ def test_orbit_light_drag_materials_and_exposure():
 def xvfb():
     exe = shutil.which("Xvfb")
     if exe is None:
-        pytest.skip("Xvfb is not installed")
+        unavailable("Xvfb is not installed")
     r, w = os.pipe()
     proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", "640x480x24", "-nolisten", "tcp"],
                             pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

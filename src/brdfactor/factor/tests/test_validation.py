@@ -1,0 +1,87 @@
+"""The fit's own error reports are errors against the *source*: held-out and validation
+figures recomputed independently agree with the reported ones, are ≈ 0 when the data lie
+in the model class and clearly > 0 when they do not; and the metrics give known answers."""
+import numpy as np
+import pytest
+
+from brdfactor.base.source import SampleSet
+from brdfactor.factor.fit import fit
+from brdfactor.factor.metrics import errors, evaluate
+from brdfactor.testing import TOL
+
+from . import _independent as ref
+from ._fitdata import Blinn, planted
+
+
+def test_metrics_of_a_ten_percent_overestimate():
+    """f̂ = 1.1 f everywhere: rel RMS = max rel = 0.1, log RMSE = log 1.1 (float and the
+    model's own evaluate(), whose reference is the given f, not the model)."""
+    wi, wo = ref.pairs(500, seed=3)
+    f = Blinn().eval(wi, wo)
+    e = errors(1.1 * f, f, wi=wi, wo=wo)
+    assert e["rel_rms"] == pytest.approx(0.1, rel=1e-12) and e["max_rel"] == pytest.approx(0.1, rel=1e-12)
+    assert e["log_rmse"] == pytest.approx(np.log(1.1), rel=1e-12)
+    c = np.clip(wi[:, 2], 0, 1) * np.clip(wo[:, 2], 0, 1)
+    cos_rmse = np.sqrt(np.sum(c[:, None] * (0.1 * f) ** 2) / (3 * c.sum()))
+    assert e["cos_rmse"] == pytest.approx(cos_rmse, rel=1e-12)
+    fac = planted(8, "pqr")
+    ev = evaluate(fac, wi, wo, fac.eval(wi, wo) / 1.1)
+    assert ev["float"]["rel_rms"] == pytest.approx(0.1, rel=1e-12)
+    assert ev["float"]["log_rmse"] == pytest.approx(np.log(1.1), rel=1e-12)
+    assert ev["8bit"]["log_rmse"] == pytest.approx(np.log(1.1), abs=0.02)  # + the log8 code steps
+
+
+@pytest.mark.parametrize("layout", ["pqr", "hd"])
+def test_held_out_error_is_zero_on_exactly_representable_data(layout):
+    """Scattered measurements of a BRDF in the model class: every held-out value
+    (K-fold, predicted by the model fitted without its fold) is reproduced: pooled
+    held-out error ≈ 0, and every single held-out value (each prediction against its own
+    measurement, every measurement and channel counted once) within a few per cent."""
+    n = 3000
+    src = ref.Measured(ref.ExpLinear(ref.EXACT_TERMS[layout]), n, seed=4)
+    fac = fit(src, layout=layout, resolution=8, lam=1e-8, cv=4, progress=False)
+    val = fac.meta["errors"]["validation"]
+    assert val["kind"].startswith("4-fold")
+    assert val["float"]["count"] == 3 * n
+    assert val["float"]["rel_rms"] <= TOL["cv_exact"]
+    assert val["float"]["max_rel"] <= TOL["cv_exact_max"]
+
+
+def test_held_out_error_of_a_misfit_matches_an_independent_cross_validation():
+    """Scattered measurements not in the model class: the reported K-fold held-out error
+    agrees with an independent K-fold (own folds, own fits, own pooling), and is clearly
+    larger than zero."""
+    n, k = 4000, 5
+    wi, wo = ref.pairs(n, seed=5)
+    f = Blinn().eval(wi, wo)
+    opts = dict(layout="pqp", resolution=8, lam=0.1, progress=False)
+    fac = fit(SampleSet(wi, wo, f), cv=k, **opts)
+    reported = fac.meta["errors"]["validation"]["float"]
+    perm = np.random.default_rng(17).permutation(n)
+    pred = np.empty_like(f)
+    for i in range(k):
+        test = perm[i::k]
+        train = np.setdiff1d(perm, test)
+        m = fit(SampleSet(wi[train], wo[train], f[train]), validation=0, **opts)
+        pred[test] = m.eval(wi[test], wo[test])
+    mine = ref.rel_rms(pred, f)
+    assert mine > 0.01
+    assert reported["rel_rms"] == pytest.approx(mine, rel=TOL["validation_agree"])
+    # held out is not better than in-sample
+    assert reported["rel_rms"] >= fac.meta["errors"]["fit"]["float"]["rel_rms"]
+
+
+def test_validation_error_is_against_fresh_evaluations_of_the_source():
+    """An analytic source the model cannot represent exactly: the reported validation
+    error (fresh random pairs) agrees with the error at the test's own fresh pairs, and
+    is clearly > 0; a source in the model class gets ≈ 0 by the same computation."""
+    src = Blinn()
+    fac = fit(src, resolution=8, samples=20_000, progress=False, validation=20_000)
+    wi, wo = ref.pairs(20_000, seed=6)
+    mine = ref.rel_rms(fac.eval(wi, wo), src.eval(wi, wo))
+    reported = fac.meta["errors"]["validation"]["float"]["rel_rms"]
+    assert mine > 0.01
+    assert reported == pytest.approx(mine, rel=TOL["validation_agree"])
+    exact = ref.ExpLinear(ref.EXACT_TERMS["pqr"])
+    fe = fit(exact, layout="pqr", resolution=8, samples=20_000, lam=1e-8, progress=False, validation=5000)
+    assert fe.meta["errors"]["validation"]["float"]["rel_rms"] <= TOL["planted_fit"]
