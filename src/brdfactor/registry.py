@@ -50,7 +50,6 @@ class Format:
     open: Callable
     members: Callable | None = None
     priority: int = 0
-    writable: bool = False
     reference: str = ""
 
 

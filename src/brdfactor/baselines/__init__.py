@@ -14,7 +14,9 @@ Equal storage: :meth:`Baseline.fit` with ``texel_budget`` picks the texture side
 Texel and byte counts are ``SeparableBRDF.texel_count`` / ``storage_bytes`` (see
 :mod:`.separable`). Options passed through to the fits: ``param`` ("wiwo", "halfdiff",
 "halfdiff-rus", "viewhalf"), ``map``, ``cosine`` / ``solid_angle`` / ``relative``
-weights, ``invalid_pairs`` ("fill" or "mask"), and the NMF ``solver`` ("mu", "hals").
+weights, ``invalid_pairs`` ("fill" or "mask"), and the NMF ``solver`` ("mu", "hals"),
+``iters``, ``tol`` and ``seed`` — the fields of :class:`~.options.SeparableOptions`,
+validated once when the fit starts.
 
 Note: for an isotropic BRDF in (ωi, ωo) the leading singular values beyond the first
 come in equal pairs (the cos/sin harmonics of φ, exchanged by the texel grid's 90°
@@ -28,16 +30,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-from ..errors import InputError, unknown_choice
+from ..base.registry import Registry
+from ..errors import InputError
 from .kautz1999 import fit_kautz_mccool
 from .lawrence2004 import fit_lawrence
-from .params import PARAMS, get_param
+from .options import SeparableOptions
+from .params import PARAMS, Parameterisation, get_param
 from .separable import SeparableBRDF, equal_storage_resolution
 
 
 @dataclass(frozen=True)
 class Baseline:
-    """A named baseline: ``fit(source, **kw) -> SeparableBRDF`` with default options."""
+    """A named baseline: ``fit(source, **kw) -> SeparableBRDF`` with default options.
+
+    ``seeded``: whether the fit takes a ``seed`` (random initial factors); a caller that
+    seeds its methods passes one only then.
+    """
 
     name: str
     description: str
@@ -45,6 +53,7 @@ class Baseline:
     _fit: Callable
     defaults: dict = field(default_factory=dict)
     max_terms: int | None = None
+    seeded: bool = False
 
     def n_textures(self, terms: int = 1) -> int:
         """Textures of a *terms*-term model (g and h per term)."""
@@ -69,7 +78,8 @@ class Baseline:
         return model
 
 
-BASELINES = {b.name: b for b in (
+#: name -> :class:`Baseline`
+BASELINES = Registry("baseline", (
     Baseline("kautz1999-svd", "K-term truncated SVD of the sampled BRDF matrix (signed for K > 1)",
              "Kautz & McCool, Eurographics Rendering Workshop 1999", fit_kautz_mccool,
              {"method": "svd", "param": "wiwo"}),
@@ -78,16 +88,14 @@ BASELINES = {b.name: b for b in (
              {"method": "normalized", "param": "wiwo"}, max_terms=1),
     Baseline("lawrence2004-nmf", "K-term weighted non-negative matrix factorization",
              "Lawrence, Rusinkiewicz & Ramamoorthi, SIGGRAPH 2004", fit_lawrence,
-             {"param": "wiwo", "solver": "mu"}),
-)}
+             {"param": "wiwo", "solver": "mu"}, seeded=True),
+))
 
 
 def get_baseline(name) -> Baseline:
-    """A baseline by name (see :data:`BASELINES`)."""
+    """A baseline by name (see :data:`BASELINES`) or a :class:`Baseline` itself."""
     if isinstance(name, Baseline):
         return name
-    if name not in BASELINES:
-        raise unknown_choice("baseline", name, BASELINES)
     return BASELINES[name]
 
 
@@ -96,5 +104,6 @@ def load(path) -> SeparableBRDF:
     return SeparableBRDF.load(path)
 
 
-__all__ = ["Baseline", "BASELINES", "get_baseline", "SeparableBRDF", "equal_storage_resolution",
-           "fit_kautz_mccool", "fit_lawrence", "PARAMS", "get_param", "load"]
+__all__ = ["Baseline", "BASELINES", "get_baseline", "SeparableBRDF", "SeparableOptions",
+           "equal_storage_resolution", "fit_kautz_mccool", "fit_lawrence", "PARAMS", "Parameterisation",
+           "get_param", "load"]

@@ -42,9 +42,15 @@ import numpy as np
 from scipy.sparse.linalg import svds
 
 from ..errors import InputError, unknown_choice
-from .matrix import build_model, sample_matrix
+from .matrix import build_matrix, build_model
+from .options import MATRIX_OPTIONS, SeparableOptions
 
 METHODS = ("svd", "normalized")
+#: the options :func:`fit_kautz_mccool` takes as keywords (:class:`~.options.SeparableOptions`)
+OPTIONS = ("terms",) + MATRIX_OPTIONS + ("iters", "tol")
+#: weighted alternating least squares: default iteration limit and tolerance
+ALS_ITERS, ALS_TOL = 500, 1e-12
+REFERENCE = "Kautz & McCool, Eurographics Rendering Workshop 1999"
 
 
 def _outer_weights(W: np.ndarray):
@@ -158,10 +164,8 @@ def normalized_decomposition(F: np.ndarray, W: np.ndarray | None = None):
     return g[:, None], h[None, :]
 
 
-def fit_kautz_mccool(source, *, terms: int = 1, method: str = "svd", param: str = "wiwo",
-                     map="parabolic", resolution: int = 32, cosine: bool = False,
-                     solid_angle: bool = False, relative: bool = False,
-                     invalid_pairs: str = "fill", iters: int = 500, tol: float = 1e-12):
+def fit_kautz_mccool(source, options: SeparableOptions | None = None, *, method: str = "svd",
+                     **kw):
     """Fit a separable model to *source* by SVD or the normalized decomposition.
 
     Parameters
@@ -169,24 +173,30 @@ def fit_kautz_mccool(source, *, terms: int = 1, method: str = "svd", param: str 
     source : BRDFSource
         Sampled with ``source.eval`` on all texel-centre pairs (for a scattered
         measured source, its interpolant).
-    terms : int
-        K, the number of terms (1 for ``normalized``).
+    options : SeparableOptions, optional
+        The options below at once; keywords override its fields.
     method : {"svd", "normalized"}
-    param : {"wiwo", "halfdiff", "halfdiff-rus", "viewhalf"}
-        (u, v) parameterisation (:mod:`.params`); Kautz & McCool use wiwo and halfdiff.
-    map : str or HemisphereMap
-        Hemisphere map of all textures.
-    resolution : int
-        Side of every texture (see :func:`.separable.equal_storage_resolution`).
-    cosine, solid_angle, relative : bool
-        Weights of the fit (:mod:`.matrix`); ``relative`` fits relative rather than
-        absolute error (not in the paper).
-    invalid_pairs : {"fill", "mask"}
-        Entries without a valid value (texel pairs of a reparameterisation that are no
-        upper-hemisphere pair, invalid values): a low-weight continuation of their
-        row, or weight 0 (:func:`.matrix.sample_matrix`).
-    iters, tol
-        Limits of weighted alternating least squares (SVD with per-entry weights).
+    **kw
+        Options (:class:`~.options.SeparableOptions`):
+
+        terms : int
+            K, the number of terms (1 for ``normalized``).
+        param : {"wiwo", "halfdiff", "halfdiff-rus", "viewhalf"}
+            (u, v) parameterisation (:mod:`.params`); Kautz & McCool use wiwo and halfdiff.
+        map : str or HemisphereMap
+            Hemisphere map of all textures.
+        resolution : int
+            Side of every texture (see :func:`.separable.equal_storage_resolution`).
+        cosine, solid_angle, relative : bool
+            Weights of the fit (:mod:`.matrix`); ``relative`` fits relative rather than
+            absolute error (not in the paper).
+        invalid_pairs : {"fill", "mask"}
+            Entries without a valid value (texel pairs of a reparameterisation that are no
+            upper-hemisphere pair, invalid values): a low-weight continuation of their
+            row, or weight 0 (:func:`.matrix.sample_matrix`).
+        iters, tol
+            Limits of weighted alternating least squares (SVD with per-entry weights;
+            default :data:`ALS_ITERS`, :data:`ALS_TOL`).
 
     Returns
     -------
@@ -194,33 +204,51 @@ def fit_kautz_mccool(source, *, terms: int = 1, method: str = "svd", param: str 
         ``meta`` holds the method, the per-channel relative residual on the matrix,
         singular values / iterations, invalid-entry counts and the time.
     """
+    opts = SeparableOptions.merge(options, kw, allowed=OPTIONS, what="fit_kautz_mccool")
+    _check_method(method, opts.terms)
+    t0 = time.perf_counter()
+    mat = build_matrix(source, opts)
+    t1 = time.perf_counter()
+    G, H, infos = _factor_channels(mat, method, opts)
+    meta = _fit_meta(source, method, opts, mat, infos)
+    meta.update({"time_sample_s": t1 - t0, "time_s": time.perf_counter() - t0})
+    return build_model(mat, G, H, _with_solver_info(meta, method, infos),
+                       name=f"{getattr(source, 'name', 'brdf')}-kautz1999-{method}-k{opts.terms}")
+
+
+def _check_method(method: str, terms: int):
     if method not in METHODS:
         raise unknown_choice("Kautz-McCool method", method, METHODS)
-    terms = int(terms)
     if method == "normalized" and terms != 1:
         raise InputError(f"the normalized decomposition has one term, got terms={terms}")
-    t0 = time.perf_counter()
-    mat = sample_matrix(source, param, map, resolution, cosine=cosine, solid_angle=solid_angle,
-                        relative=relative, invalid_pairs=invalid_pairs)
-    t1 = time.perf_counter()
+
+
+def _factor_channels(mat, method: str, opts: SeparableOptions):
+    """``G (3, Mu, K)``, ``H (3, K, Mv)`` and the per-channel solver infos."""
+    iters = ALS_ITERS if opts.iters is None else opts.iters
+    tol = ALS_TOL if opts.tol is None else opts.tol
     Gs, Hs, infos = [], [], []
     for c in range(3):
         if method == "svd":
-            G, H, info = svd_terms(mat.F[c], terms, mat.W[c], iters=iters, tol=tol)
+            G, H, info = svd_terms(mat.F[c], opts.terms, mat.W[c], iters=iters, tol=tol)
         else:
             (G, H), info = normalized_decomposition(mat.F[c], mat.W[c]), {}
         Gs.append(G)
         Hs.append(H)
         infos.append(info)
-    meta = {"baseline": f"kautz1999-{method}", "method": method, "param": mat.param.name,
-            "terms": terms, "resolution": int(resolution), "cosine": bool(cosine),
-            "solid_angle": bool(solid_angle),
-            "relative": bool(relative), "source": getattr(source, "name", str(source)),
-            "reference": "Kautz & McCool, Eurographics Rendering Workshop 1999",
-            "time_sample_s": t1 - t0, "time_s": time.perf_counter() - t0}
+    return np.stack(Gs), np.stack(Hs), infos
+
+
+def _fit_meta(source, method: str, opts: SeparableOptions, mat, infos) -> dict:
+    return {"baseline": f"kautz1999-{method}", "method": method, "param": mat.param.name,
+            "terms": opts.terms, "resolution": opts.resolution, "cosine": opts.cosine,
+            "solid_angle": opts.solid_angle, "relative": opts.relative,
+            "source": getattr(source, "name", str(source)), "reference": REFERENCE}
+
+
+def _with_solver_info(meta: dict, method: str, infos) -> dict:
     if method == "svd":
         meta["solver"] = infos[0]["solver"]
         meta["iterations"] = [i["iterations"] for i in infos]
         meta["singular_values"] = [i["singular_values"] for i in infos]
-    return build_model(mat, np.stack(Gs), np.stack(Hs), meta,
-                       name=f"{getattr(source, 'name', 'brdf')}-kautz1999-{method}-k{terms}")
+    return meta

@@ -35,11 +35,17 @@ import time
 
 import numpy as np
 
+from .._progress import progress_bar
 from ..errors import InputError, unknown_choice
-from .matrix import build_model, sample_matrix
+from .matrix import build_matrix, build_model
+from .options import MATRIX_OPTIONS, NMF_SOLVERS, SeparableOptions
 
-SOLVERS = ("mu", "hals")
 EPS = 1e-300
+#: the options :func:`fit_lawrence` takes as keywords (:class:`~.options.SeparableOptions`)
+OPTIONS = ("terms",) + MATRIX_OPTIONS + ("solver", "iters", "tol", "seed")
+#: default iteration limit and tolerance of the NMF
+NMF_ITERS, NMF_TOL = 2000, 1e-10
+REFERENCE = "Lawrence, Rusinkiewicz & Ramamoorthi, SIGGRAPH 2004"
 
 
 def _objective(F, W, G, H):
@@ -47,7 +53,7 @@ def _objective(F, W, G, H):
 
 
 def nmf(F: np.ndarray, K: int = 1, W: np.ndarray | None = None, *, solver: str = "mu",
-        iters: int = 2000, tol: float = 1e-10, seed=0, progress: bool = False):
+        iters: int = NMF_ITERS, tol: float = NMF_TOL, seed=0, progress: bool = False):
     """Weighted NMF of a stack of matrices (one per channel), ``F ≈ G @ H``.
 
     Parameters
@@ -61,7 +67,7 @@ def nmf(F: np.ndarray, K: int = 1, W: np.ndarray | None = None, *, solver: str =
         Iteration limit; stop when ``(obj_prev - obj) <= tol * obj_prev`` in every channel.
     seed : int or Generator
     progress : bool
-        A tqdm bar over iterations.
+        A progress bar over iterations.
 
     Returns
     -------
@@ -69,8 +75,28 @@ def nmf(F: np.ndarray, K: int = 1, W: np.ndarray | None = None, *, solver: str =
         ``info["history"]`` is the objective :math:`\\tfrac12\\sum W(F-GH)^2` per
         iteration, ``(iterations + 1, C)``; ``iterations``; ``negative_masked``.
     """
-    if solver not in SOLVERS:
-        raise unknown_choice("NMF solver", solver, SOLVERS)
+    if solver not in NMF_SOLVERS:
+        raise unknown_choice("NMF solver", solver, NMF_SOLVERS)
+    F, W, K, neg = _prepare(F, W, K)
+    G, H = _initial_factors(F, W, K, seed)
+    step = _mu_step if solver == "mu" else _hals_step
+    WF = W * F
+    hist = [_objective(F, W, G, H)]
+    it = 0
+    with progress_bar(progress, total=iters, desc=f"NMF ({solver}, K={K})", unit="it") as bar:
+        for it in range(1, iters + 1):
+            step(F, W, WF, G, H)
+            hist.append(_objective(F, W, G, H))
+            bar.update(1)
+            prev, obj = hist[-2], hist[-1]
+            if np.all(prev - obj <= tol * np.maximum(prev, EPS)):
+                break
+    return G, H, {"history": np.array(hist), "iterations": it, "negative_masked": int(neg.sum())}
+
+
+def _prepare(F, W, K):
+    """``(F, W, K, neg)``: F as (C, M, N) float64 zeroed where W is 0, the weights with
+    the negative entries of F (``neg``) set to 0, and K checked."""
     F = np.asarray(F, dtype=np.float64)
     if F.ndim == 2:
         F = F[None]
@@ -84,54 +110,55 @@ def nmf(F: np.ndarray, K: int = 1, W: np.ndarray | None = None, *, solver: str =
     neg = (F < 0) & (W > 0)
     W[neg] = 0.0
     F = np.where(W > 0, F, 0.0)
+    return F, W, K, neg
+
+
+def _initial_factors(F, W, K, seed):
+    """Seeded uniform random factors in [0.5, 1.5) scaled to the data's weighted mean."""
+    C, M, N = F.shape
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     wsum = np.maximum(W.sum(axis=(1, 2)), EPS)
     scale = np.sqrt(np.maximum((W * F).sum(axis=(1, 2)) / wsum, EPS) / K)  # (C,)
     G = rng.uniform(0.5, 1.5, (C, M, K)) * scale[:, None, None]
     H = rng.uniform(0.5, 1.5, (C, K, N)) * scale[:, None, None]
-    WF = W * F
-    hist = [_objective(F, W, G, H)]
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=iters, desc=f"NMF ({solver}, K={K})", leave=False, dynamic_ncols=True)
-    it = 0
-    for it in range(1, iters + 1):
-        if solver == "mu":
-            G *= (WF @ H.transpose(0, 2, 1)) / np.maximum((W * (G @ H)) @ H.transpose(0, 2, 1), EPS)
-            H *= (G.transpose(0, 2, 1) @ WF) / np.maximum(G.transpose(0, 2, 1) @ (W * (G @ H)), EPS)
-        else:
-            E = F - G @ H
-            for k in range(K):
-                gk, hk = G[:, :, k:k + 1], H[:, k:k + 1, :]
-                R = E + gk * hk
-                WR = W * R
-                gk = np.maximum((WR @ hk.transpose(0, 2, 1)) /
-                                np.maximum(W @ (hk * hk).transpose(0, 2, 1), EPS), 0.0)
-                hk = np.maximum((gk.transpose(0, 2, 1) @ WR) /
-                                np.maximum((gk * gk).transpose(0, 2, 1) @ W, EPS), 0.0)
-                G[:, :, k:k + 1], H[:, k:k + 1, :] = gk, hk
-                E = R - gk * hk
-        hist.append(_objective(F, W, G, H))
-        if bar is not None:
-            bar.update(1)
-        prev, obj = hist[-2], hist[-1]
-        if np.all(prev - obj <= tol * np.maximum(prev, EPS)):
-            break
-    if bar is not None:
-        bar.close()
-    return G, H, {"history": np.array(hist), "iterations": it, "negative_masked": int(neg.sum())}
+    return G, H
 
 
-def fit_lawrence(source, *, terms: int = 1, param: str = "wiwo", map="parabolic",
-                 resolution: int = 32, cosine: bool = False, solid_angle: bool = False,
-                 relative: bool = False, invalid_pairs: str = "fill",
-                 solver: str = "mu", iters: int = 2000, tol: float = 1e-10, seed=0,
-                 progress: bool = False):
+def _mu_step(F, W, WF, G, H):
+    """One weighted multiplicative update of G, then H, in place."""
+    G *= (WF @ H.transpose(0, 2, 1)) / np.maximum((W * (G @ H)) @ H.transpose(0, 2, 1), EPS)
+    H *= (G.transpose(0, 2, 1) @ WF) / np.maximum(G.transpose(0, 2, 1) @ (W * (G @ H)), EPS)
+
+
+def _hals_step(F, W, WF, G, H):
+    """One HALS sweep over the terms (each column of G, then row of H), in place."""
+    E = F - G @ H
+    for k in range(G.shape[2]):
+        gk, hk = G[:, :, k:k + 1], H[:, k:k + 1, :]
+        R = E + gk * hk
+        WR = W * R
+        gk = np.maximum((WR @ hk.transpose(0, 2, 1)) /
+                        np.maximum(W @ (hk * hk).transpose(0, 2, 1), EPS), 0.0)
+        hk = np.maximum((gk.transpose(0, 2, 1) @ WR) /
+                        np.maximum((gk * gk).transpose(0, 2, 1) @ W, EPS), 0.0)
+        G[:, :, k:k + 1], H[:, k:k + 1, :] = gk, hk
+        E = R - gk * hk
+
+
+def fit_lawrence(source, options: SeparableOptions | None = None, *, progress: bool = False, **kw):
     """Fit a K-term non-negative separable model to *source* (module docstring).
 
-    Parameters are those of :func:`.kautz1999.fit_kautz_mccool` (the same matrix)
-    plus the NMF ``solver``, ``iters``, ``tol``, ``seed`` and ``progress``.
+    Parameters
+    ----------
+    source : BRDFSource
+    options : SeparableOptions, optional
+        The options at once; keywords (*kw*) override its fields. They are those of
+        :func:`.kautz1999.fit_kautz_mccool` (the same matrix: ``terms``, ``param``,
+        ``map``, ``resolution``, ``cosine``, ``solid_angle``, ``relative``,
+        ``invalid_pairs``) plus the NMF ``solver``, ``iters``, ``tol`` (default
+        :data:`NMF_ITERS`, :data:`NMF_TOL`) and ``seed``.
+    progress : bool
+        A progress bar over the NMF iterations.
 
     Returns
     -------
@@ -139,23 +166,22 @@ def fit_lawrence(source, *, terms: int = 1, param: str = "wiwo", map="parabolic"
         Non-negative; ``meta`` holds iterations, the final weighted relative residual
         per channel, the objective history's first/last values and the time.
     """
+    opts = SeparableOptions.merge(options, kw, allowed=OPTIONS, what="fit_lawrence")
     t0 = time.perf_counter()
-    mat = sample_matrix(source, param, map, resolution, cosine=cosine, solid_angle=solid_angle,
-                        relative=relative, invalid_pairs=invalid_pairs)
+    mat = build_matrix(source, opts)
     t1 = time.perf_counter()
-    G, H, info = nmf(mat.F, terms, mat.W, solver=solver, iters=iters, tol=tol, seed=seed,
-                     progress=progress)
+    G, H, info = nmf(mat.F, opts.terms, mat.W, solver=opts.solver,
+                     iters=NMF_ITERS if opts.iters is None else opts.iters,
+                     tol=NMF_TOL if opts.tol is None else opts.tol, seed=opts.seed, progress=progress)
     hist = info["history"]
-    meta = {"baseline": "lawrence2004-nmf", "method": "nmf", "solver": solver,
-            "param": mat.param.name, "terms": int(terms), "resolution": int(resolution),
-            "cosine": bool(cosine), "solid_angle": bool(solid_angle),
-            "relative": bool(relative),
-            "source": getattr(source, "name", str(source)),
-            "reference": "Lawrence, Rusinkiewicz & Ramamoorthi, SIGGRAPH 2004",
+    meta = {"baseline": "lawrence2004-nmf", "method": "nmf", "solver": opts.solver,
+            "param": mat.param.name, "terms": opts.terms, "resolution": opts.resolution,
+            "cosine": opts.cosine, "solid_angle": opts.solid_angle, "relative": opts.relative,
+            "source": getattr(source, "name", str(source)), "reference": REFERENCE,
             "iterations": int(info["iterations"]), "negative_masked": info["negative_masked"],
             "objective_first": hist[0].tolist(), "objective_last": hist[-1].tolist(),
-            "time_sample_s": t1 - t0, "time_s": time.perf_counter() - t0, "seed": str(seed)}
+            "time_sample_s": t1 - t0, "time_s": time.perf_counter() - t0, "seed": str(opts.seed)}
     model = build_model(mat, G, H, meta,
-                        name=f"{getattr(source, 'name', 'brdf')}-lawrence2004-nmf-k{terms}")
+                        name=f"{getattr(source, 'name', 'brdf')}-lawrence2004-nmf-k{opts.terms}")
     model.history = hist  # (iterations + 1, 3), not saved
     return model

@@ -17,7 +17,7 @@ filtering blends in near the horizon, are filled by :func:`fill_outside`.
 Weights :math:`W_{c,ab} \ge 0` of the least-squares fits:
 
 * entries without a valid value — the pair is invalid (a (u, v) that is no
-  upper-hemisphere pair, :meth:`.params.Param.inverse`), f is not finite, or, for
+  upper-hemisphere pair, :meth:`.params.Parameterisation.inverse`), f is not finite, or, for
   measured sources, whose non-positive values are invalid measurements by the
   project's convention, f <= 0 — get weight 0 (``invalid_pairs="mask"``) or a
   low-weight continuation of their row (``"fill"``, the fits' default; see
@@ -39,13 +39,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import FitError, InputError, unknown_choice
+from ..errors import FitError, InputError
 from ..factor.maps import HemisphereMap, get_map
-from .params import Param, get_param
+from .options import INVALID_PAIRS, WEIGHT_OPTIONS, SeparableOptions  # noqa: F401 (INVALID_PAIRS re-exported)
+from .params import Parameterisation
+from .separable import SeparableBRDF
 
-
-#: ways to treat entries without a valid value (:func:`sample_matrix`)
-INVALID_PAIRS = ("fill", "mask")
 #: relative weight of the row continuation of ``invalid_pairs="fill"``
 FILL_WEIGHT = 0.01
 #: ``relative=True`` weights 1/max(|f|, this × the median |f|)²
@@ -101,7 +100,7 @@ class BRDFMatrix:
     W : (3, Mu, Mv) float64 weights: 0 at invalid entries (``"mask"``), or the
         low continuation weight there (``"fill"``)
     grid_u, grid_v : TexelGrid
-    param : Param
+    param : Parameterisation
     counts : dict
         ``pairs``, ``invalid_pairs`` (texel pairs that are no pair), ``nonfinite`` and
         ``nonpositive_measured`` (entries, over the 3 channels), ``filled`` (entries
@@ -112,33 +111,81 @@ class BRDFMatrix:
     W: np.ndarray
     grid_u: TexelGrid
     grid_v: TexelGrid
-    param: Param
+    param: Parameterisation
     counts: dict = field(default_factory=dict)
 
 
 def sample_matrix(source, param="wiwo", map_u="parabolic", res_u: int = 32, map_v=None,
-                  res_v: int | None = None, *, cosine: bool = False, solid_angle: bool = False,
-                  relative: bool = False, invalid_pairs: str = "fill",
-                  chunk: int = 200_000) -> BRDFMatrix:
+                  res_v: int | None = None, *, chunk: int = 200_000, **weights) -> BRDFMatrix:
     """Sample *source* on texel-centre pairs (see the module docstring).
 
+    *weights* are the matrix options of :class:`~.options.SeparableOptions`:
+    ``cosine``, ``solid_angle``, ``relative`` (bools, default False) and
     ``invalid_pairs``: ``"mask"`` gives the entries without a valid value (texel pairs
-    that are no upper-hemisphere pair, invalid values) weight 0; ``"fill"`` gives them
-    a continuation of each row — the row's valid values, laid out on the v map, dilated
-    by :func:`fill_outside` — at weight :data:`FILL_WEIGHT` × the row's mean weight. The
-    low-weight continuation keeps signed multi-term fits from taking arbitrary values
-    at the texel pairs that bilinear lookups near the validity boundary blend in.
+    that are no upper-hemisphere pair, invalid values) weight 0; ``"fill"`` (default)
+    gives them a continuation of each row — the row's valid values, laid out on the v
+    map, dilated by :func:`fill_outside` — at weight :data:`FILL_WEIGHT` × the row's
+    mean weight. The low-weight continuation keeps signed multi-term fits from taking
+    arbitrary values at the texel pairs that bilinear lookups near the validity
+    boundary blend in. The v map and resolution default to the u ones.
     """
-    if invalid_pairs not in INVALID_PAIRS:
-        raise unknown_choice("invalid_pairs", invalid_pairs, INVALID_PAIRS)
-    param = get_param(param)
-    gu = texel_grid(map_u, res_u)
-    gv = texel_grid(map_u if map_v is None else map_v, res_u if res_v is None else res_v)
+    options = SeparableOptions.merge(None, weights, allowed=WEIGHT_OPTIONS, what="sample_matrix")
+    options = options.replace(param=param, map=map_u, resolution=res_u)
+    return build_matrix(source, options, map_v=map_v, res_v=res_v, chunk=chunk)
+
+
+def build_matrix(source, options: SeparableOptions, *, map_v=None, res_v: int | None = None,
+                 chunk: int = 200_000) -> BRDFMatrix:
+    """The :class:`BRDFMatrix` of *source* for the matrix options of *options*
+    (:func:`sample_matrix`, with the options validated already); the v map and
+    resolution default to the u ones."""
+    gu = texel_grid(options.map, options.resolution)
+    gv = texel_grid(options.map if map_v is None else map_v,
+                    options.resolution if res_v is None else res_v)
+    pairs = _texel_pairs(options.param, gu, gv)
+    f, good, value_counts = _sample_values(source, pairs, chunk)
+    f, w = _entry_weights(options, pairs, f, good)
+    mu, mv = pairs.shape
+    counts = {"pairs": mu * mv, "invalid_pairs": int(np.count_nonzero(~pairs.ok)),
+              "invalid_pairs_mode": options.invalid_pairs, **value_counts}
+    to3 = lambda x: np.ascontiguousarray(x.reshape(mu, mv, 3).transpose(2, 0, 1))  # noqa: E731
+    F, W = to3(f), to3(w)
+    if options.invalid_pairs == "fill" and not good.all():
+        F, W = _fill_rows(F, W, gv)
+        counts["filled"] = int(np.count_nonzero(~good & (W.transpose(1, 2, 0).reshape(-1, 3) > 0)))
+    return BRDFMatrix(F, W, gu, gv, options.param, counts)
+
+
+@dataclass
+class _TexelPairs:
+    """All (u texel, v texel) pairs, row-major: u texel ``a``, v texel ``b`` of each
+    pair, its directions ``wi, wo`` and whether it is a valid pair (``ok``)."""
+
+    grid_u: TexelGrid
+    grid_v: TexelGrid
+    a: np.ndarray
+    b: np.ndarray
+    wi: np.ndarray
+    wo: np.ndarray
+    ok: np.ndarray
+
+    @property
+    def shape(self) -> tuple:
+        return len(self.grid_u.index), len(self.grid_v.index)
+
+
+def _texel_pairs(param: Parameterisation, gu: TexelGrid, gv: TexelGrid) -> _TexelPairs:
     mu, mv = len(gu.index), len(gv.index)
     a, b = np.divmod(np.arange(mu * mv), mv)
     wi, wo, ok = param.inverse(gu.dirs[a], gv.dirs[b])
-    n_invalid = int(np.count_nonzero(~ok))
-    f = np.zeros((mu * mv, 3))
+    return _TexelPairs(gu, gv, a, b, wi, wo, ok)
+
+
+def _sample_values(source, pairs: _TexelPairs, chunk: int):
+    """``f (P, 3)`` at the valid pairs (0 elsewhere), the mask ``good (P, 3)`` of valid
+    values, and the counts of invalid values; FitError if no value is valid."""
+    ok, wi, wo = pairs.ok, pairs.wi, pairs.wo
+    f = np.zeros((len(ok), 3))
     sel = np.flatnonzero(ok)
     for s in range(0, len(sel), chunk):
         j = sel[s:s + chunk]
@@ -151,32 +198,37 @@ def sample_matrix(source, param="wiwo", map_u="parabolic", res_u: int = 32, map_
         nonpos = int(bad.sum())
         good &= ~bad
     if not good.any():
+        mu, mv = pairs.shape
         raise FitError(f"{getattr(source, 'name', source)}: no valid value on the "
                        f"{mu}x{mv} texel-pair grid")
-    w = good.astype(np.float64)
-    scale = np.ones(mu * mv)
-    if solid_angle:
-        jac = np.ones(mu * mv)
-        if param.name in ("halfdiff", "halfdiff-rus"):
+    return f, good, {"nonfinite": nonfinite, "nonpositive_measured": nonpos}
+
+
+def _pair_scale(options: SeparableOptions, pairs: _TexelPairs) -> np.ndarray:
+    """The per-pair factor of the weights: solid angle (with the Jacobian) and cosines."""
+    gu, gv, a, b = pairs.grid_u, pairs.grid_v, pairs.a, pairs.b
+    scale = np.ones(len(a))
+    if options.solid_angle:
+        jac = np.ones(len(a))
+        if options.param.name in ("halfdiff", "halfdiff-rus"):
             jac = 4.0 * np.clip(gv.dirs[b, 2], 0.0, None)          # 4 wi.h = 4 d_z
-        elif param.name == "viewhalf":
+        elif options.param.name == "viewhalf":
             jac = 4.0 * np.clip(np.einsum("ij,ij->i", gu.dirs[a], gv.dirs[b]), 0.0, None)
         scale *= gu.solid_angle[a] * gv.solid_angle[b] * jac
-    if cosine:
-        scale *= np.clip(wi[:, 2], 0.0, None) * np.clip(wo[:, 2], 0.0, None)
-    w *= scale[:, None]
+    if options.cosine:
+        scale *= np.clip(pairs.wi[:, 2], 0.0, None) * np.clip(pairs.wo[:, 2], 0.0, None)
+    return scale
+
+
+def _entry_weights(options: SeparableOptions, pairs: _TexelPairs, f, good):
+    """``(f, w)``: values zeroed where not valid, and their weights (0 there)."""
+    w = good.astype(np.float64)
+    w *= _pair_scale(options, pairs)[:, None]
     f = np.where(good, f, 0.0)
-    if relative:
+    if options.relative:
         floor = RELATIVE_FLOOR * np.median(np.abs(f[good]))
         w /= np.maximum(np.abs(f), floor) ** 2
-    counts = {"pairs": mu * mv, "invalid_pairs": n_invalid, "invalid_pairs_mode": invalid_pairs,
-              "nonfinite": nonfinite, "nonpositive_measured": nonpos}
-    to3 = lambda x: np.ascontiguousarray(x.reshape(mu, mv, 3).transpose(2, 0, 1))  # noqa: E731
-    F, W = to3(f), to3(w)
-    if invalid_pairs == "fill" and not good.all():
-        F, W = _fill_rows(F, W, gv)
-        counts["filled"] = int(np.count_nonzero(~good & (W.transpose(1, 2, 0).reshape(-1, 3) > 0)))
-    return BRDFMatrix(F, W, gu, gv, param, counts)
+    return f, w
 
 
 def _fill_rows(F, W, gv: TexelGrid):
@@ -258,8 +310,6 @@ def rel_residual(F: np.ndarray, W: np.ndarray, G: np.ndarray, H: np.ndarray) -> 
 def build_model(mat: BRDFMatrix, G: np.ndarray, H: np.ndarray, meta: dict, name=None):
     """A :class:`~.separable.SeparableBRDF` from factors ``G (3, Mu, K)``, ``H (3, K, Mv)``
     of *mat*; rows/columns without weight in some channel are filled from neighbours."""
-    from .separable import SeparableBRDF
-
     known_u = (mat.W.sum(axis=2) > 0).all(axis=0)
     known_v = (mat.W.sum(axis=1) > 0).all(axis=0)
     meta = dict(meta)

@@ -26,7 +26,7 @@ forward map (pairs -> (u, v), what a shader computes) and an inverse
                   Lawrence, Rusinkiewicz & Ramamoorthi 2004.
 
 For the three reparameterisations not every (u, v) pair comes from two upper-hemisphere
-directions; :meth:`Param.inverse` reports those as invalid (they are never looked up
+directions; :meth:`Parameterisation.inverse` reports those as invalid (they are never looked up
 when rendering, and get weight 0 in a fit).
 """
 from __future__ import annotations
@@ -36,9 +36,9 @@ from typing import Callable
 
 import numpy as np
 
+from ..base.registry import Registry
 from ..directions.rusinkiewicz import difference_vector, from_rusinkiewicz
 from ..directions.spherical import half_vector, to_spherical
-from ..errors import unknown_choice
 
 _X = np.array([1.0, 0.0, 0.0])
 _Y = np.array([0.0, 1.0, 0.0])
@@ -110,7 +110,7 @@ def _inv_viewhalf(wo, h):
 
 
 @dataclass(frozen=True)
-class Param:
+class Parameterisation:
     """A parameterisation: name, description, forward and inverse maps."""
 
     name: str
@@ -133,21 +133,21 @@ class Param:
         return wi, wo, ok
 
 
-PARAMS = {p.name: p for p in (
-    Param("wiwo", "u = wi, v = wo (light and view directions)", _fw_wiwo, _inv_wiwo, ("wi", "wo")),
-    Param("halfdiff", "u = h, v = wi in the Gram-Schmidt frame of h (Kautz & McCool 1999)",
-          _fw_halfdiff, _inv_halfdiff, ("h", "d")),
-    Param("halfdiff-rus", "u = h, v = Rusinkiewicz difference vector d (Rusinkiewicz 1998)",
-          _fw_halfdiff_rus, _inv_halfdiff_rus, ("h", "d")),
-    Param("viewhalf", "u = wo, v = h (Lawrence, Rusinkiewicz & Ramamoorthi 2004)",
-          _fw_viewhalf, _inv_viewhalf, ("wo", "h")),
-)}
+#: name -> :class:`Parameterisation`
+PARAMS = Registry("parameterisation", (
+    Parameterisation("wiwo", "u = wi, v = wo (light and view directions)", _fw_wiwo, _inv_wiwo,
+                     ("wi", "wo")),
+    Parameterisation("halfdiff", "u = h, v = wi in the Gram-Schmidt frame of h (Kautz & McCool 1999)",
+                     _fw_halfdiff, _inv_halfdiff, ("h", "d")),
+    Parameterisation("halfdiff-rus", "u = h, v = Rusinkiewicz difference vector d (Rusinkiewicz 1998)",
+                     _fw_halfdiff_rus, _inv_halfdiff_rus, ("h", "d")),
+    Parameterisation("viewhalf", "u = wo, v = h (Lawrence, Rusinkiewicz & Ramamoorthi 2004)",
+                     _fw_viewhalf, _inv_viewhalf, ("wo", "h")),
+))
 
 
-def get_param(spec) -> Param:
-    """A parameterisation by name (see :data:`PARAMS`) or a :class:`Param` itself."""
-    if isinstance(spec, Param):
+def get_param(spec) -> Parameterisation:
+    """A parameterisation by name (see :data:`PARAMS`) or a :class:`Parameterisation` itself."""
+    if isinstance(spec, Parameterisation):
         return spec
-    if spec not in PARAMS:
-        raise unknown_choice("parameterisation", spec, PARAMS)
     return PARAMS[spec]

@@ -44,6 +44,7 @@ import math
 import numpy as np
 
 from .._io import load_npz, savez_atomic
+from .._json import to_jsonable
 from ..base.source import BRDFSource
 from ..errors import BRDFactorError, FileFormatError, InputError
 from ..factor.maps import get_map
@@ -117,7 +118,7 @@ class SeparableBRDF(BRDFSource):
         Textures read at u (``(H, W)`` grey textures are broadcast to RGB).
     h : (K, Hv, Wv, 3) array or list of (Hv, Wv, 3) arrays
         Textures read at v.
-    param : str or Param
+    param : str or Parameterisation
         The parameterisation (u, v) of a pair (:data:`.params.PARAMS`).
     maps : map, str, or a pair of them
         Hemisphere map of the g textures and of the h textures.
@@ -214,7 +215,6 @@ class SeparableBRDF(BRDFSource):
     # -- file --
     def save(self, path):
         """Write this model to an ``.npz`` file, atomically; returns the path."""
-        from .._json import to_jsonable
         savez_atomic(path, format=np.array(FORMAT), version=np.array(VERSION, dtype=np.int64),
                      g=self.g, h=self.h, param=np.array(self.param.name),
                      maps=np.array([m.spec() for m in self.maps]), name=np.array(self.name),

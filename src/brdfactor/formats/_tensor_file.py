@@ -73,6 +73,13 @@ def read_tensor_file(path, data: bytes | None = None) -> dict:
             data = path.read_bytes()
         except OSError as exc:
             raise FileFormatError(path, f"cannot read ({exc.strerror})") from None
+    n_fields = _check_header(path, data)
+    table, header_end = _field_table(path, data, n_fields)
+    return _field_arrays(path, data, table, header_end)
+
+
+def _check_header(path: Path, data: bytes) -> int:
+    """Check the magic and version; the number of fields."""
     size = len(data)
     if size < _HEADER:
         raise FileFormatError(path, f"too short for a tensor_file header ({size} bytes < {_HEADER}); truncated?")
@@ -86,47 +93,63 @@ def read_tensor_file(path, data: bytes | None = None) -> dict:
         raise FileFormatError(path, "tensor_file has no fields")
     if n_fields > MAX_FIELDS:
         raise FileFormatError(path, f"field count {n_fields} is not sane (> {MAX_FIELDS}); damaged header")
+    return n_fields
 
+
+def _field_table(path: Path, data: bytes, n_fields: int):
+    """``(table, end)``: ``(name, code, offset, shape, nbytes)`` of each field, and the
+    byte where the table ends."""
     pos = _HEADER
     table = []
     for k in range(n_fields):
-        def need(nbytes, what):
-            if pos + nbytes > size:
-                raise FileFormatError(path, f"field table entry {k} ({what}) runs past the end of the "
-                                            f"file at byte {pos}; truncated?")
-        need(2, "name length")
-        (name_len,) = struct.unpack_from("<H", data, pos)
-        pos += 2
-        if name_len == 0:
-            raise FileFormatError(path, f"field table entry {k} has an empty name")
-        need(name_len, "name")
-        raw = data[pos:pos + name_len]
-        pos += name_len
-        try:
-            name = raw.decode("ascii")
-        except UnicodeDecodeError:
-            raise FileFormatError(path, f"field table entry {k} has a non-ASCII name {raw!r}") from None
-        if not name.isprintable():
-            raise FileFormatError(path, f"field table entry {k} has an unprintable name {name!r}")
-        need(2 + 1 + 8, f"header of field {name!r}")
-        ndim, code, offset = struct.unpack_from("<HBQ", data, pos)
-        pos += 11
-        if code not in DTYPES:
-            raise FileFormatError(path, f"field {name!r} has unknown dtype code {code} (valid: 1..11)")
-        if ndim > MAX_NDIM:
-            raise FileFormatError(path, f"field {name!r} has rank {ndim} (> {MAX_NDIM}); damaged header")
-        need(8 * ndim, f"shape of field {name!r}")
-        shape = struct.unpack_from(f"<{ndim}Q", data, pos)
-        pos += 8 * ndim
-        count = 1
-        for s in shape:
-            count *= int(s)
-        nbytes = count * np.dtype(DTYPES[code]).itemsize
-        if any(t[0] == name for t in table):
-            raise FileFormatError(path, f"field {name!r} appears twice in the field table")
-        table.append((name, code, int(offset), tuple(int(s) for s in shape), nbytes))
+        entry, pos = _table_entry(path, data, pos, k)
+        if any(t[0] == entry[0] for t in table):
+            raise FileFormatError(path, f"field {entry[0]!r} appears twice in the field table")
+        table.append(entry)
+    return table, pos
 
-    header_end = pos
+
+def _table_entry(path: Path, data: bytes, pos: int, k: int):
+    """Field table entry *k*, starting at byte *pos*: ``(entry, position after it)``."""
+    def need(nbytes, what):
+        if pos + nbytes > len(data):
+            raise FileFormatError(path, f"field table entry {k} ({what}) runs past the end of the "
+                                        f"file at byte {pos}; truncated?")
+    need(2, "name length")
+    (name_len,) = struct.unpack_from("<H", data, pos)
+    pos += 2
+    if name_len == 0:
+        raise FileFormatError(path, f"field table entry {k} has an empty name")
+    need(name_len, "name")
+    raw = data[pos:pos + name_len]
+    pos += name_len
+    try:
+        name = raw.decode("ascii")
+    except UnicodeDecodeError:
+        raise FileFormatError(path, f"field table entry {k} has a non-ASCII name {raw!r}") from None
+    if not name.isprintable():
+        raise FileFormatError(path, f"field table entry {k} has an unprintable name {name!r}")
+    need(2 + 1 + 8, f"header of field {name!r}")
+    ndim, code, offset = struct.unpack_from("<HBQ", data, pos)
+    pos += 11
+    if code not in DTYPES:
+        raise FileFormatError(path, f"field {name!r} has unknown dtype code {code} (valid: 1..11)")
+    if ndim > MAX_NDIM:
+        raise FileFormatError(path, f"field {name!r} has rank {ndim} (> {MAX_NDIM}); damaged header")
+    need(8 * ndim, f"shape of field {name!r}")
+    shape = struct.unpack_from(f"<{ndim}Q", data, pos)
+    pos += 8 * ndim
+    count = 1
+    for s in shape:
+        count *= int(s)
+    nbytes = count * np.dtype(DTYPES[code]).itemsize
+    return (name, code, int(offset), tuple(int(s) for s in shape), nbytes), pos
+
+
+def _field_arrays(path: Path, data: bytes, table: list, header_end: int) -> dict:
+    """name -> array view of each field, its byte range checked inside the file, after
+    the table and overlapping no other field."""
+    size = len(data)
     spans = []
     fields = {}
     for name, code, offset, shape, nbytes in table:

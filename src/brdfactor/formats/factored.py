@@ -28,7 +28,6 @@ FORMATS = [Format(
     sniff=_sniff,
     open=_open,
     priority=20,
-    writable=True,
     reference="McCool, Ang & Ahmad, Homomorphic Factorization of BRDFs for High-Performance "
               "Rendering, SIGGRAPH 2001 (the model); format: brdfactor.factor.io",
 )]

@@ -56,11 +56,15 @@ values, dividing by the channel scales, atomically.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from .._io import atomic_path
+from .._progress import progress_iter
 from ..base.source import BRDFSource, SampleSet
+from ..directions import merl_grid
 from ..errors import FileFormatError, InputError, unknown_choice
 from ..registry import Format
 
@@ -266,8 +270,6 @@ class MERLSource(BRDFSource):
         in (ωi, ωo) space, φh integrated); ``meta["merl_index"]`` the cell index.
         """
         if "samples" not in self._cache:
-            from ..directions import merl_grid
-
             wi, wo = merl_grid()[:2]
             up = (wi[:, 2] > 0) & (wo[:, 2] > 0)
             idx = np.flatnonzero(up)
@@ -335,17 +337,17 @@ def tabulate(source: BRDFSource, chunk: int = 1 << 18, progress=None) -> np.ndar
     """Evaluate *source* at the MERL cell centres; ``(N_CELLS, 3)`` in sr⁻¹.
 
     Cells whose centre pair lies below the horizon get -1 ("no measurement").
+    ``progress``: a progress bar over the chunks; None (default) shows one when
+    stderr is a terminal.
     """
-    from tqdm.auto import tqdm
-
-    from ..directions import merl_grid
-
     wi, wo = merl_grid()[:2]
     up = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     out = np.full((N_CELLS, 3), -1.0)
     idx = np.flatnonzero(up)
-    for s in tqdm(range(0, idx.size, chunk), desc="tabulating MERL grid", unit="chunk",
-                  disable=None if progress is None else not progress, leave=False):
+    if progress is None:  # as tqdm's disable=None: only on a terminal
+        progress = not hasattr(sys.stderr, "isatty") or sys.stderr.isatty()
+    for s in progress_iter(range(0, idx.size, chunk), bool(progress), desc="tabulating MERL grid",
+                           unit="chunk"):
         sel = idx[s:s + chunk]
         out[sel] = source.eval(wi[sel], wo[sel], check=False)
     return out
@@ -380,8 +382,6 @@ def write_merl(source_or_table, path) -> Path:
     -------
     Path
     """
-    from .._io import atomic_path
-
     values = _as_table(source_or_table)
     stored = np.ascontiguousarray((values / SCALES).T, dtype="<f8")   # channel-major
     path = Path(path)
@@ -408,7 +408,6 @@ FORMATS = [Format(
     extensions=(".binary",),
     sniff=_sniff,
     open=_open,
-    writable=True,
     reference="Matusik, Pfister, Brand, McMillan, A Data-Driven Reflectance Model, SIGGRAPH 2003",
 )]
 

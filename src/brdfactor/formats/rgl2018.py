@@ -67,22 +67,39 @@ def _elevation(w):
     return np.arctan2(np.hypot(w[:, 0], w[:, 1]), w[:, 2])
 
 
+_NEED = ("description", "phi_i", "theta_i", "sigma", "ndf", "vndf", "luminance", "rgb", "jacobian")
+_TABLES = ("phi_i", "theta_i", "sigma", "ndf", "vndf", "rgb")
+
+
 def _validate(path: Path, fields: dict) -> dict:
     """Check the RGL fields (presence, dtypes, shapes, values); return float64 copies."""
+    _check_fields(path, fields)
+    _check_shapes(path, fields)
+    out = {k: fields[k].astype(np.float64) for k in _TABLES}
+    _check_values(path, fields, out)
+    out["jacobian"] = bool(fields["jacobian"][0])
+    out["description"] = bytes(fields["description"]).decode("ascii", errors="replace").rstrip("\0")
+    return out
+
+
+def _check_fields(path: Path, fields: dict):
+    """All fields of an RGB material present, with their dtypes."""
     if "rgb" not in fields and "spectra" in fields:
         raise FileFormatError(path, "spectral RGL material (field 'spectra'); only the RGB "
                                     "variant (*_rgb.bsdf) is supported")
-    need = ("description", "phi_i", "theta_i", "sigma", "ndf", "vndf", "luminance", "rgb", "jacobian")
-    missing = [k for k in need if k not in fields]
+    missing = [k for k in _NEED if k not in fields]
     if missing:
         raise FileFormatError(path, f"tensor_file is not an RGL material: missing field(s) "
                                     f"{', '.join(missing)}")
     kinds = {"description": "u1", "jacobian": "u1"}
-    for k in need:
+    for k in _NEED:
         want = np.dtype(kinds.get(k, "<f4"))
         if fields[k].dtype != want:
             raise FileFormatError(path, f"field {k!r} has dtype {fields[k].dtype}, expected {want}")
 
+
+def _check_shapes(path: Path, fields: dict):
+    """The shapes of the fields, consistent with the (phi_i, theta_i) grid."""
     def shape_err(k, want):
         raise FileFormatError(path, f"field {k!r} has shape {fields[k].shape}, expected {want}")
 
@@ -108,8 +125,11 @@ def _validate(path: Path, fields: dict) -> dict:
     if len(r) != 5 or r != (n_phi, n_theta, 3, lum[2], lum[3]):
         shape_err("rgb", f"({n_phi}, {n_theta}, 3, {lum[2]}, {lum[3]})")
 
-    out = {k: fields[k].astype(np.float64) for k in ("phi_i", "theta_i", "sigma", "ndf", "vndf", "rgb")}
-    for k in ("phi_i", "theta_i", "sigma", "ndf", "vndf", "rgb"):
+
+def _check_values(path: Path, fields: dict, out: dict):
+    """Finite tables, increasing angle grids in range, positive sigma, non-negative
+    distributions and no all-zero vndf slice (*out*: the float64 tables)."""
+    for k in _TABLES:
         bad = ~np.isfinite(out[k])
         if bad.any():
             raise FileFormatError(path, f"field {k!r} holds {int(bad.sum())} NaN/inf value(s)")
@@ -130,9 +150,6 @@ def _validate(path: Path, fields: dict) -> dict:
     if np.any(totals <= 0):
         p, t = np.argwhere(totals <= 0)[0]
         raise FileFormatError(path, f"vndf slice (phi_i #{p}, theta_i #{t}) is all zero")
-    out["jacobian"] = bool(fields["jacobian"][0])
-    out["description"] = bytes(fields["description"]).decode("ascii", errors="replace").rstrip("\0")
-    return out
 
 
 class RGLSource(BRDFSource):

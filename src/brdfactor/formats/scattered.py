@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import re
 import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -229,69 +230,122 @@ _ANGLES = {"theta_i": "theta_i", "phi_i": "phi_i", "theta_o": "theta_o", "phi_o"
 _VECTORS = ("wi_x", "wi_y", "wi_z", "wo_x", "wo_y", "wo_z")
 
 
+_ANGLE_COLS = ("theta_i", "phi_i", "theta_o", "phi_o")
+_FLAG_WORDS = ("yes", "no", "true", "false", "1", "0")
+
+
+@dataclass
+class _CsvLines:
+    """A CSV file split into its parts: ``# key: value`` settings, the header line and
+    the data rows (each with its line number)."""
+
+    unit: str | None
+    name: str
+    flags: dict
+    header: tuple | None = None  # (line number, [column names])
+    rows: list = field(default_factory=list)
+    linenos: list = field(default_factory=list)
+
+
 def read_csv(path) -> ScatteredSource:
     """Read the CSV layout of the module docstring, validating it whole."""
     path = Path(path)
+    lines = _split_csv(path, _read_text(path))
+    if lines.header is None:
+        raise FileFormatError(path, "no header line (e.g. theta_i,phi_i,theta_o,phi_o,f)")
+    cols, units = _header_columns(path, *lines.header)
+    dir_cols, val_cols = _csv_columns(path, lines, cols, units)
+    use = dir_cols + val_cols + (["weight"] if "weight" in cols else [])
+    data = _csv_numbers(path, lines, cols, use)
+    d = {k: data[:, i] for i, k in enumerate(use)}
+    if dir_cols == list(_VECTORS):
+        wi = np.stack([d["wi_x"], d["wi_y"], d["wi_z"]], axis=1)
+        wo = np.stack([d["wo_x"], d["wo_y"], d["wo_z"]], axis=1)
+    else:
+        wi, wo = _csv_angles(path, d, units, lines)
+    f = np.stack([d[c] for c in val_cols], axis=1) if len(val_cols) == 3 else d["f"]
+    s = make_samples(path, wi, wo, f, d.get("weight"), lines.linenos)
+    return ScatteredSource(s, name=lines.name, path=path, **lines.flags)
+
+
+def _read_text(path: Path) -> str:
     try:
-        text = path.read_bytes().decode("utf-8-sig")
+        return path.read_bytes().decode("utf-8-sig")
     except OSError as exc:
         raise FileFormatError(path, f"cannot read ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
         raise FileFormatError(path, f"not UTF-8 text (byte {exc.start})") from None
-    unit, name, header, rows, linenos = None, path.stem, None, [], []
-    flags = {"isotropic": False, "reciprocal": True}
+
+
+def _split_csv(path: Path, text: str) -> _CsvLines:
+    """Comments (and the settings in them), the header and the data rows of *text*."""
+    out = _CsvLines(unit=None, name=path.stem, flags={"isotropic": False, "reciprocal": True})
     for lineno, line in enumerate(text.splitlines(), 1):
         s = line.strip()
         if not s:
             continue
         if s.startswith("#"):
-            m = re.match(r"#\s*(unit|name|isotropic|reciprocal)\s*:\s*(.*?)\s*$", s, re.I)
-            if m and m.group(1).lower() in flags:
-                word = m.group(2).lower()
-                if word not in ("yes", "no", "true", "false", "1", "0"):
-                    raise FileFormatError(path, f"line {lineno}: {m.group(1)} must be yes or no, "
-                                                f"got {m.group(2)!r}")
-                flags[m.group(1).lower()] = word in ("yes", "true", "1")
-            elif m and m.group(1).lower() == "unit":
-                unit = m.group(2).lower()
-                if unit not in _UNITS:
-                    raise FileFormatError(path, f"line {lineno}: unknown unit {m.group(2)!r} (use deg or rad)")
-            elif m:
-                name = m.group(2)
-            continue
-        if header is None:
-            header = (lineno, [c.strip() for c in s.split(",")])
-            continue
-        rows.append(s.split(","))
-        linenos.append(lineno)
-    if header is None:
-        raise FileFormatError(path, "no header line (e.g. theta_i,phi_i,theta_o,phi_o,f)")
+            _csv_setting(path, lineno, s, out)
+        elif out.header is None:
+            out.header = (lineno, [c.strip() for c in s.split(",")])
+        else:
+            out.rows.append(s.split(","))
+            out.linenos.append(lineno)
+    return out
+
+
+def _csv_setting(path: Path, lineno: int, s: str, out: _CsvLines):
+    """Apply a ``# unit|name|isotropic|reciprocal: value`` comment line to *out*."""
+    m = re.match(r"#\s*(unit|name|isotropic|reciprocal)\s*:\s*(.*?)\s*$", s, re.I)
+    if not m:
+        return
+    key = m.group(1).lower()
+    if key in out.flags:
+        word = m.group(2).lower()
+        if word not in _FLAG_WORDS:
+            raise FileFormatError(path, f"line {lineno}: {m.group(1)} must be yes or no, "
+                                        f"got {m.group(2)!r}")
+        out.flags[key] = word in ("yes", "true", "1")
+    elif key == "unit":
+        out.unit = m.group(2).lower()
+        if out.unit not in _UNITS:
+            raise FileFormatError(path, f"line {lineno}: unknown unit {m.group(2)!r} (use deg or rad)")
+    else:
+        out.name = m.group(2)
+
+
+def _header_columns(path: Path, lineno: int, names: list):
+    """``(cols, units)``: column key -> position, and key -> unit where the header names one."""
     cols, units = {}, {}
-    for pos, raw in enumerate(header[1]):
+    for pos, raw in enumerate(names):
         m = _COL.match(raw)
         if not m:
-            raise FileFormatError(path, f"line {header[0]}: column name {raw!r} not understood")
+            raise FileFormatError(path, f"line {lineno}: column name {raw!r} not understood")
         key = m.group(1).lower()
         key = _ANGLES.get(key, key)
         if key in cols:
-            raise FileFormatError(path, f"line {header[0]}: column {key!r} given twice")
+            raise FileFormatError(path, f"line {lineno}: column {key!r} given twice")
         cols[key] = pos
         if m.group(2):
             u = m.group(2).lower()
             if u not in _UNITS:
-                raise FileFormatError(path, f"line {header[0]}: unknown unit [{m.group(2)}] (use deg or rad)")
+                raise FileFormatError(path, f"line {lineno}: unknown unit [{m.group(2)}] (use deg or rad)")
             units[key] = u
-    have = ", ".join(header[1])
-    angles = ("theta_i", "phi_i", "theta_o", "phi_o")
+    return cols, units
+
+
+def _csv_columns(path: Path, lines: _CsvLines, cols: dict, units: dict):
+    """``(direction columns, value columns)`` of the header, checked complete."""
+    have = ", ".join(lines.header[1])
     if all(c in cols for c in _VECTORS):
         dir_cols = list(_VECTORS)
     else:
-        missing = [c for c in angles if c not in cols]
+        missing = [c for c in _ANGLE_COLS if c not in cols]
         if missing:
             raise FileFormatError(path, f"missing column(s) {', '.join(missing)} (have: {have}); "
                                         "give theta_i,phi_i,theta_o,phi_o or wi_x..wo_z")
-        dir_cols = list(angles)
-        nounit = [c for c in angles if c not in units and unit is None]
+        dir_cols = list(_ANGLE_COLS)
+        nounit = [c for c in _ANGLE_COLS if c not in units and lines.unit is None]
         if nounit:
             raise FileFormatError(path, f"no angle unit for {', '.join(nounit)}: write e.g. "
                                         "theta_i[deg] in the header or a '# unit: deg' line")
@@ -301,10 +355,14 @@ def read_csv(path) -> ScatteredSource:
         val_cols = ["r", "g", "b"]
     else:
         raise FileFormatError(path, f"missing value column(s): need f or r,g,b (have: {have})")
-    use = dir_cols + val_cols + (["weight"] if "weight" in cols else [])
-    width = len(header[1])
-    data = np.empty((len(rows), len(use)))
-    for r, (fields, lineno) in enumerate(zip(rows, linenos)):
+    return dir_cols, val_cols
+
+
+def _csv_numbers(path: Path, lines: _CsvLines, cols: dict, use: list) -> np.ndarray:
+    """``(rows, len(use))`` float array of the columns *use* of every data row."""
+    width = len(lines.header[1])
+    data = np.empty((len(lines.rows), len(use)))
+    for r, (fields, lineno) in enumerate(zip(lines.rows, lines.linenos)):
         if len(fields) != width:
             raise FileFormatError(path, f"line {lineno}: {len(fields)} fields, header has {width}")
         for c, key in enumerate(use):
@@ -313,29 +371,27 @@ def read_csv(path) -> ScatteredSource:
             except ValueError:
                 raise FileFormatError(path, f"line {lineno}: {key} = {fields[cols[key]].strip()!r} "
                                             "is not a number") from None
-    if not rows:
+    if not lines.rows:
         raise FileFormatError(path, "no data rows after the header")
-    d = {k: data[:, i] for i, k in enumerate(use)}
-    if dir_cols == list(_VECTORS):
-        wi = np.stack([d["wi_x"], d["wi_y"], d["wi_z"]], axis=1)
-        wo = np.stack([d["wo_x"], d["wo_y"], d["wo_z"]], axis=1)
-    else:
-        rad = {c: d[c] * _UNITS[units.get(c, unit)] for c in angles}
-        for c in angles:
-            bad = ~np.isfinite(rad[c])
-            if bad.any():
-                raise FileFormatError(path, f"line {linenos[int(np.flatnonzero(bad)[0])]}: {c} is NaN or inf")
-        for c in ("theta_i", "theta_o"):
-            bad = (rad[c] < 0) | (rad[c] >= np.pi / 2)
-            if bad.any():
-                k = int(np.flatnonzero(bad)[0])
-                raise FileFormatError(path, f"line {linenos[k]}: {c} = {d[c][k]:g} is not in [0, 90) "
-                                            "degrees (below the horizon?)")
-        wi = from_spherical(rad["theta_i"], rad["phi_i"])
-        wo = from_spherical(rad["theta_o"], rad["phi_o"])
-    f = np.stack([d[c] for c in val_cols], axis=1) if len(val_cols) == 3 else d["f"]
-    s = make_samples(path, wi, wo, f, d.get("weight"), linenos)
-    return ScatteredSource(s, name=name, path=path, **flags)
+    return data
+
+
+def _csv_angles(path: Path, d: dict, units: dict, lines: _CsvLines):
+    """``(wi, wo)`` from the angle columns *d*, checked finite and above the horizon."""
+    linenos = lines.linenos
+    rad = {c: d[c] * _UNITS[units.get(c, lines.unit)] for c in _ANGLE_COLS}
+    for c in _ANGLE_COLS:
+        bad = ~np.isfinite(rad[c])
+        if bad.any():
+            raise FileFormatError(path, f"line {linenos[int(np.flatnonzero(bad)[0])]}: {c} is NaN or inf")
+    for c in ("theta_i", "theta_o"):
+        bad = (rad[c] < 0) | (rad[c] >= np.pi / 2)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise FileFormatError(path, f"line {linenos[k]}: {c} = {d[c][k]:g} is not in [0, 90) "
+                                        "degrees (below the horizon?)")
+    return (from_spherical(rad["theta_i"], rad["phi_i"]),
+            from_spherical(rad["theta_o"], rad["phi_o"]))
 
 
 # -- registry hooks -------------------------------------------------------------------
@@ -369,7 +425,7 @@ def _sniff_csv(path: Path, head: bytes) -> bool:
 FORMATS = [
     Format(name="samples-npz",
            description="scattered measurements, .npz with wi, wo, f (N,3)/(N,), optional weight",
-           extensions=(".npz",), sniff=_sniff_npz, open=lambda path, member: read_npz(path), writable=True,
+           extensions=(".npz",), sniff=_sniff_npz, open=lambda path, member: read_npz(path),
            priority=1, reference="brdfactor scattered-sample layout"),
     Format(name="samples-csv",
            description="scattered measurements, CSV theta_i,phi_i,theta_o,phi_o[,unit],f or r,g,b",

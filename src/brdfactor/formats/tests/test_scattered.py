@@ -171,6 +171,26 @@ def test_csv_bad_fields(tmp_path):
     assert scattered.read_csv(path).info()["nan"] == 3
 
 
+def test_csv_settings_anywhere_and_checked(tmp_path):
+    path = tmp_path / "s.csv"
+    path.write_text("# a plain comment\ntheta_i,phi_i,theta_o,phi_o,f\n# Unit: DEG\n10,0,20,0,0.5\n"
+                    "# name: late name\n# reciprocal: no\n# ISOTROPIC: true\n20,0,30,0,0.4\n")
+    src = scattered.read_csv(path)
+    assert (src.name, src.reciprocal, src.isotropic, len(src.samples())) == ("late name", False, True, 2)
+    np.testing.assert_allclose(src.samples().wi[0], from_spherical(np.radians(10.0), 0.0), atol=1e-15)
+    for line, problem in (("# isotropic: maybe", "line 1: isotropic must be yes or no"),
+                          ("# unit: grad", "line 1: unknown unit 'grad'")):
+        path.write_text(f"{line}\ntheta_i[deg],phi_i[deg],theta_o[deg],phi_o[deg],f\n10,0,20,0,0.5\n")
+        with pytest.raises(FileFormatError, match=problem):
+            scattered.read_csv(path)
+    path.write_text("# only comments\n\n")
+    with pytest.raises(FileFormatError, match="no header line"):
+        scattered.read_csv(path)
+    path.write_text("theta_i[deg],phi_i[deg],theta_o[deg],phi_o[deg],f\n")
+    with pytest.raises(FileFormatError, match="no data rows"):
+        scattered.read_csv(path)
+
+
 @FUZZ
 @given(text=st.text(max_size=300))
 def test_fuzz_csv_text(tmp_path, text):

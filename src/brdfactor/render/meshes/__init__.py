@@ -15,9 +15,13 @@ by longest-edge bisection (``venus@90000``).
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
+from ...base.registry import Registry
 from ...errors import SpecError, unknown_choice
+from ...testing import shared_root
 from ..mesh import Mesh
 from .frames import procedural_tangents, uv_tangents, vertex_normals
 from .load import load_mesh
@@ -25,21 +29,37 @@ from .procedural import knot, sphere, torus
 from .subdivide import subdivide
 from .teapot import teapot
 
-#: built-in procedural meshes: name -> (function, integer parameters, description)
-BUILTIN = {
-    "sphere": (sphere, ("res",), "UV sphere, 4·res·(res−1) triangles (res=64)"),
-    "torus": (torus, ("res",), "torus, 4·res² triangles (res=64)"),
-    "teapot": (teapot, ("res",), "Newell's 32 Bézier patches, 64·res²−8·res triangles (res=8)"),
-    "knot": (knot, ("res", "p", "q"), "tube around a (p,q) torus knot, 16·res² triangles (res=32)"),
-}
+
+@dataclass(frozen=True)
+class ProceduralMesh:
+    """A built-in procedural mesh: ``function(**params) -> Mesh`` with integer ``params``
+    (each >= 1, all optional)."""
+
+    name: str
+    function: Callable
+    params: tuple
+    description: str
+
+    def build(self, **params) -> Mesh:
+        return self.function(**params)
+
+
+#: built-in procedural meshes, name -> :class:`ProceduralMesh`
+BUILTIN = Registry("procedural mesh", (
+    ProceduralMesh("sphere", sphere, ("res",), "UV sphere, 4·res·(res−1) triangles (res=64)"),
+    ProceduralMesh("torus", torus, ("res",), "torus, 4·res² triangles (res=64)"),
+    ProceduralMesh("teapot", teapot, ("res",),
+                   "Newell's 32 Bézier patches, 64·res²−8·res triangles (res=8)"),
+    ProceduralMesh("knot", knot, ("res", "p", "q"),
+                   "tube around a (p,q) torus knot, 16·res² triangles (res=32)"),
+))
 
 __all__ = ["Mesh", "get_mesh", "load_mesh", "sphere", "torus", "teapot", "knot", "subdivide",
-           "vertex_normals", "uv_tangents", "procedural_tangents", "BUILTIN", "mesh_names"]
+           "vertex_normals", "uv_tangents", "procedural_tangents", "BUILTIN", "ProceduralMesh",
+           "mesh_names"]
 
 
 def _shared_meshes() -> dict:
-    from ...testing import shared_root
-
     folder = shared_root() / "meshes"
     if not folder.is_dir():
         return {}
@@ -103,8 +123,8 @@ def _resolve(text: str, normalize: bool) -> Mesh:
         return load_mesh(path, normalize=normalize)
     name, _, rest = text.partition(":")
     if name in BUILTIN:
-        fn, allowed, _ = BUILTIN[name]
-        return fn(**_parse_params(text, rest, allowed))
+        entry = BUILTIN[name]
+        return entry.build(**_parse_params(text, rest, entry.params))
     shared = _shared_meshes()
     if name in shared and not rest:
         return load_mesh(shared[name], normalize=normalize, name=name)

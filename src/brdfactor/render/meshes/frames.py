@@ -40,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import FileFormatError
+from ..mesh import Mesh
 
 #: the procedural tangent field's axis, its polar fallback axis, and the switch threshold
 TANGENT_AXIS = np.array([0.0, 1.0, 0.0])
@@ -195,8 +196,6 @@ def make_mesh(positions, faces, normals=None, uvs=None, name: str = "mesh", *,
     -------
     brdfactor.render.mesh.Mesh
     """
-    from ..mesh import Mesh
-
     where = where or name
     p, f = validate(positions, faces, where)
     if normals is None:

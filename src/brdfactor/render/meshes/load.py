@@ -71,11 +71,28 @@ def load_mesh(path: str | os.PathLike, *, normalize: bool = True, name: str | No
         Mesh name (default: the file's stem).
     """
     path = Path(path)
+    _check_path(path)
+    p, f, n, uv = _merge_parts(path, _read_parts(path))
+    p, f = validate(p, f, str(path))
+    p, f, n, uv = _drop_unreferenced(p, f, n, uv)
+    f = _outward_winding(p, f, n)
+    if normalize:
+        p = p - 0.5 * (p.min(axis=0) + p.max(axis=0))
+        p = p / np.linalg.norm(p, axis=1).max()
+    return make_mesh(p, f, n, uv, name=name or path.stem, where=str(path))
+
+
+def _check_path(path: Path):
     if not path.is_file():
         raise FileFormatError(path, "no such file" if not path.exists() else "not a file")
     if path.suffix.lower() not in EXTENSIONS:
         raise FileFormatError(path, f"unsupported mesh format {path.suffix!r} "
                                     f"(supported: {', '.join(EXTENSIONS)})")
+
+
+def _read_parts(path: Path) -> list:
+    """``[(transform (4, 4), trimesh.Trimesh), ...]``: the non-empty triangle meshes of
+    the file's scene with their node transforms."""
     trimesh = require("trimesh", "loading meshes")
     try:
         scene = trimesh.load(str(path), force="scene", process=False)
@@ -94,6 +111,13 @@ def load_mesh(path: str | os.PathLike, *, normalize: bool = True, name: str | No
         parts.append((np.asarray(transform, dtype=np.float64), g))
     if not parts:
         raise FileFormatError(path, "no triangles in the file")
+    return parts
+
+
+def _merge_parts(path: Path, parts: list):
+    """One ``(positions, faces, normals or None, uvs or None)`` from the transformed
+    parts (normals by the inverse transpose, mirrored parts' winding flipped); normals
+    and UVs only when every part has them."""
     pos, nrm, uvs, faces, offset = [], [], [], [], 0
     have_n = all(_file_normals(g) is not None for _, g in parts)
     have_uv = all(_file_uvs(g) is not None for _, g in parts)
@@ -112,10 +136,12 @@ def load_mesh(path: str | os.PathLike, *, normalize: bool = True, name: str | No
         if have_uv:
             uvs.append(_file_uvs(g))
         offset += p.shape[0]
-    p, f = validate(np.concatenate(pos), np.concatenate(faces), str(path))
-    n = np.concatenate(nrm) if have_n else None
-    uv = np.concatenate(uvs) if have_uv else None
-    # drop unreferenced vertices
+    return (np.concatenate(pos), np.concatenate(faces), np.concatenate(nrm) if have_n else None,
+            np.concatenate(uvs) if have_uv else None)
+
+
+def _drop_unreferenced(p, f, n, uv):
+    """The mesh without the vertices no face uses."""
     used = np.zeros(p.shape[0], dtype=bool)
     used[f.ravel()] = True
     if not used.all():
@@ -123,7 +149,11 @@ def load_mesh(path: str | os.PathLike, *, normalize: bool = True, name: str | No
         p, f = p[used], remap[f]
         n = None if n is None else n[used]
         uv = None if uv is None else uv[used]
-    # winding: counter-clockwise seen from outside
+    return p, f, n, uv
+
+
+def _outward_winding(p, f, n):
+    """*f*, flipped if needed to wind counter-clockwise seen from outside (module docstring)."""
     fn = face_normals(p, f)
     if n is not None:
         nn = np.where(np.isfinite(n), n, 0.0)
@@ -131,9 +161,4 @@ def load_mesh(path: str | os.PathLike, *, normalize: bool = True, name: str | No
     else:
         c = p - 0.5 * (p.min(axis=0) + p.max(axis=0))
         flip = np.einsum("ij,ij->", c[f[:, 0]], np.cross(c[f[:, 1]], c[f[:, 2]])) < 0
-    if flip:
-        f = f[:, ::-1].copy()
-    if normalize:
-        p = p - 0.5 * (p.min(axis=0) + p.max(axis=0))
-        p = p / np.linalg.norm(p, axis=1).max()
-    return make_mesh(p, f, n, uv, name=name or path.stem, where=str(path))
+    return f[:, ::-1].copy() if flip else f

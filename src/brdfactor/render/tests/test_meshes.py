@@ -261,6 +261,33 @@ def test_get_mesh_errors(spec, words):
             assert name in str(exc.value)
 
 
+def test_builtin_registry():
+    from brdfactor.base.registry import Registry
+    from brdfactor.render.meshes import BUILTIN, ProceduralMesh, mesh_names
+
+    assert isinstance(BUILTIN, Registry) and BUILTIN.choices == ("sphere", "torus", "teapot", "knot")
+    assert all(isinstance(e, ProceduralMesh) and e.params and e.description for e in BUILTIN.values())
+    assert BUILTIN["knot"].params == ("res", "p", "q") and "torus knot" in BUILTIN.help()
+    assert BUILTIN["sphere"].build(res=5).n_triangles == get_mesh("sphere:res=5").n_triangles
+    assert mesh_names()[:4] == list(BUILTIN)
+    with pytest.raises(SpecError, match="<path to"):  # unknown: builtins, shared meshes and a path
+        get_mesh("cube")
+
+
+def test_unreferenced_vertices_dropped(tmp_path):
+    from brdfactor.render.meshes.load import _drop_unreferenced, _outward_winding
+
+    p = write(tmp_path, "extra.obj", "v 0 0 0\nv 9 9 9\nv 1 0 0\nv 0 1 0\nf 1 3 4\n")
+    m = load_mesh(p, normalize=False)
+    assert m.positions.shape == (3, 3) and m.faces.max() == 2
+    pos = np.array([[0.0, 0, 0], [5, 5, 5], [1, 0, 0], [0, 1, 0]])
+    nrm = np.tile([0.0, 0, 1], (4, 1))
+    q, f, n, uv = _drop_unreferenced(pos, np.array([[0, 3, 2]]), nrm, None)
+    np.testing.assert_array_equal(q, pos[[0, 2, 3]])
+    assert f.tolist() == [[0, 2, 1]] and n.shape == (3, 3) and uv is None
+    assert _outward_winding(q, f, n).tolist() == [[1, 2, 0]]  # clockwise against +z normals: flipped
+
+
 def test_winding_made_outward(tmp_path):
     # clockwise faces with +z file normals: the faces are flipped to agree with the normals
     p = write(tmp_path, "cw.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\n"
