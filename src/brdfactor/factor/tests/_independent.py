@@ -10,19 +10,31 @@ from __future__ import annotations
 import numpy as np
 
 from brdfactor.base.source import BRDFSource, SampleSet
+from brdfactor.factor.layouts import LAYOUTS as REGISTERED
 
 #: shrink of the 2001 database's parabolic map: s = 1/2 + 1/2 · 7/8 · x / (1 + z)
 SHRINK = 7.0 / 8.0
 
-#: layouts written out from the README (projection, texture) per factor
-LAYOUTS = {
+#: the built-in layouts written out from the README (projection, texture) per factor: a
+#: check of the registered definitions (test_independent.py); the reference itself reads
+#: each layout's factor list (data, not arithmetic) from the registry, so a new layout
+#: module is tested by planted recovery the moment it is registered
+BUILTIN_LAYOUTS = {
     "pqp": [("wi", 0), ("h", 1), ("wo", 0)],
     "pqr": [("wi", 0), ("h", 1), ("wo", 2)],
     "pqpd": [("wi", 0), ("h", 1), ("wo", 0), ("d", 2)],
     "pp": [("wi", 0), ("wo", 0)],
     "hd": [("h", 0), ("d", 1)],
 }
-N_TEXTURES = {k: 1 + max(t for _, t in v) for k, v in LAYOUTS.items()}
+
+
+def factors(layout: str) -> list:
+    """``[(projection, texture), ...]`` of a registered layout."""
+    return [tuple(f) for f in REGISTERED[layout].factors]
+
+
+def n_textures(layout: str) -> int:
+    return 1 + max(t for _, t in factors(layout))
 
 
 def directions(n, rng, zmin=0.01):
@@ -86,7 +98,7 @@ def bilinear(tex, st):
 def model(textures, alpha, layout, wi, wo, interpolation="log"):
     """α ∏_j T_t(j)(parabolic(π_j)): geometric ("log") or linear lookups."""
     lg = np.log(np.broadcast_to(np.asarray(alpha, float), (wi.shape[0], 3))).copy()
-    for proj, t in LAYOUTS[layout]:
+    for proj, t in factors(layout):
         st = parabolic(project(proj, wi, wo))
         if interpolation == "log":
             lg += bilinear(np.log(textures[t]), st)
@@ -108,7 +120,7 @@ def smooth_log_texture(shape, seed, amp=0.7):
 
 def planted(layout, res=8, seed=0):
     """Planted textures (all different: p ≠ r, so pqr data are not reciprocal) and α."""
-    texs = [smooth_log_texture((res, res), seed + 10 * k) for k in range(N_TEXTURES[layout])]
+    texs = [smooth_log_texture((res, res), seed + 10 * k) for k in range(n_textures(layout))]
     return texs, np.array([2.0, 1.0, 0.5])
 
 

@@ -9,6 +9,7 @@ import pytest
 from brdfactor.base.source import SampleSet
 from brdfactor.directions import difference_vector, half_vector
 from brdfactor.factor.fit import fit
+from brdfactor.factor.layouts import LAYOUTS
 from brdfactor.factor.model import FactoredBRDF
 from brdfactor.testing import TOL
 
@@ -25,13 +26,19 @@ def test_reference_directions_agree_with_the_library():
     np.testing.assert_allclose(ref.difference(wi, wo), difference_vector(wi, wo), atol=TOL["direction"])
 
 
+def test_builtin_layouts_are_the_papers():
+    """The registered built-in layouts are the products the README writes out."""
+    for name, fac in ref.BUILTIN_LAYOUTS.items():
+        assert ref.factors(name) == fac, name
+
+
 @pytest.mark.parametrize("interpolation", ["log", "linear"])
-@pytest.mark.parametrize("layout", ["pqp", "pqr", "hd", "pqpd", "pp"])
+@pytest.mark.parametrize("layout", LAYOUTS.choices)
 def test_model_is_the_gpu_lookup_product(layout, interpolation):
     """FactoredBRDF.eval is α ∏ bilinear lookups at texel centres with clamp-to-edge, on
     non-square textures of different sizes (a half-texel shift, a transposed axis, a
     swapped ωi/ωo or a wrong map would all differ), at grazing directions too."""
-    shapes = [(6, 9), (10, 7), (8, 12)][:ref.N_TEXTURES[layout]]
+    shapes = [(6, 9), (10, 7), (8, 12), (5, 11), (9, 6)][:ref.n_textures(layout)]
     rng = np.random.default_rng(5)
     texs = [rng.uniform(0.05, 1.0, s + (3,)) for s in shapes]
     alpha = np.array([1.5, 1.0, 0.7])
@@ -68,7 +75,7 @@ def _fit_planted(layout, n=30_000, seed=0, swap=False):
     return texs, alpha, fit(data, layout=layout, resolution=8, lam=1e-7, **FAST)
 
 
-@pytest.mark.parametrize("layout", ["pqr", "hd", "pqpd", "pqp"])
+@pytest.mark.parametrize("layout", LAYOUTS.choices)
 def test_planted_factors_from_independent_lookups_are_recovered(layout):
     """Data made by the reference product (log interpolation) of planted textures are in
     the fitted model class: the fitted model reproduces them at fresh directions, and its
@@ -78,7 +85,7 @@ def test_planted_factors_from_independent_lookups_are_recovered(layout):
     wi, wo = ref.pairs(20_000, seed=99)
     truth = ref.model(texs, alpha, layout, wi, wo)
     assert ref.rel_rms(fac.eval(wi, wo), truth) <= TOL["planted_fit"]
-    if layout != "pqp":
+    if not LAYOUTS[layout].reciprocal:
         assert ref.rel_rms(ref.model(texs, alpha, layout, wo, wi), truth) > 0.05  # the data are not reciprocal
     y, x = np.mgrid[0:8, 0:8]
     inside = ((2 * (x + 0.5) / 8 - 1) ** 2 + (2 * (y + 0.5) / 8 - 1) ** 2) < (0.8 * ref.SHRINK) ** 2

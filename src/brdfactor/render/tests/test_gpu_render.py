@@ -7,7 +7,8 @@ is the model, the images agree to ≥ TOL["gpu_cpu_psnr"] dB.
 import numpy as np
 import pytest
 
-from brdfactor.factor import FactoredBRDF
+from brdfactor.factor import MAPS, FactoredBRDF, get_layout
+from brdfactor.factor.layouts import LAYOUTS
 from brdfactor.render.scene import Light, tonemap
 from brdfactor.testing import TOL
 
@@ -76,12 +77,10 @@ def test_factored_lambertian_matches_the_analytic_image(renderer, scene):
     np.testing.assert_allclose(tonemap(res.hdr), res.image / 255.0, atol=3e-3)
 
 
-@pytest.mark.parametrize("layout", ["pqp", "hd", "pqpd"])
-@pytest.mark.parametrize("map_name", ["parabolic", "orthographic", "concentric"])
+@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("map_name", MAPS.choices)
 @pytest.mark.parametrize("texture_format", ["log8", "unorm8", "float16"])
 def test_gpu_matches_cpu_shading_of_its_gbuffer(renderer, scene, layout, map_name, texture_format):
-    from brdfactor.factor import get_layout
-
     mesh, cam, gb = scene
     n_tex = get_layout(layout).n_textures
     fac = FactoredBRDF([smooth_texture(12 + 8 * k, k) for k in range(n_tex)], [3.0, 2.0, 1.5], layout, map_name,
