@@ -42,6 +42,7 @@ import numpy as np
 from scipy.sparse.linalg import svds
 
 from ..errors import InputError, unknown_choice
+from .base import Baseline
 from .matrix import build_matrix, build_model
 from .options import MATRIX_OPTIONS, SeparableOptions
 
@@ -252,3 +253,12 @@ def _with_solver_info(meta: dict, method: str, infos) -> dict:
         meta["iterations"] = [i["iterations"] for i in infos]
         meta["singular_values"] = [i["singular_values"] for i in infos]
     return meta
+
+
+#: registered by discovery (:data:`brdfactor.baselines.BASELINES`)
+BASELINES = (
+    Baseline("kautz1999-svd", "K-term truncated SVD of the sampled BRDF matrix (signed for K > 1)",
+             REFERENCE, fit_kautz_mccool, {"method": "svd", "param": "wiwo"}),
+    Baseline("kautz1999-normalized", "normalized decomposition: one positive separable term",
+             REFERENCE, fit_kautz_mccool, {"method": "normalized", "param": "wiwo"}, max_terms=1),
+)

@@ -37,6 +37,7 @@ import numpy as np
 
 from .._progress import progress_bar
 from ..errors import InputError, unknown_choice
+from .base import Baseline
 from .matrix import build_matrix, build_model
 from .options import MATRIX_OPTIONS, NMF_SOLVERS, SeparableOptions
 
@@ -185,3 +186,10 @@ def fit_lawrence(source, options: SeparableOptions | None = None, *, progress: b
                         name=f"{getattr(source, 'name', 'brdf')}-lawrence2004-nmf-k{opts.terms}")
     model.history = hist  # (iterations + 1, 3), not saved
     return model
+
+
+#: registered by discovery (:data:`brdfactor.baselines.BASELINES`)
+BASELINES = (
+    Baseline("lawrence2004-nmf", "K-term weighted non-negative matrix factorization", REFERENCE, fit_lawrence,
+             {"param": "wiwo", "solver": "mu"}, seeded=True),
+)
