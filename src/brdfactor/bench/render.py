@@ -26,6 +26,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..cli._options import parse_size
+from ..errors import BRDFactorError, InputError
+from ..factor.model import FactoredBRDF
+from ..registry import open_source
+from ..render.gpu import adapter_summary
+from ..render.materials import LambertMaterial, tabulate
+from ..render.meshes import get_mesh
+from ..render.renderer import Renderer
+from ..render.scene import Camera, Light
+
 NAME = "render"
 HELP = "real-time frame rate: factored vs. Lambertian vs. tabulated BRDF shading"
 
@@ -48,23 +58,9 @@ def add_arguments(p):
     p.add_argument("--no-tabulated", action="store_true", help="skip the tabulated mode (saves tabulating)")
 
 
-def _size(text):
-    from ..errors import SpecError
-
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise SpecError(f"--size {text!r}: expected WxH, e.g. 1280x1024") from None
-    if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise SpecError(f"--size {text!r}: width and height must be within 16..8192")
-    return w, h
-
-
 def planted_pqp(res: int = 32):
     """A smooth anisotropic pqp factorization with ``res``×``res`` parabolic textures
     (log interpolation, as brdfactor's fits: rendered from log8 textures)."""
-    from ..factor.model import FactoredBRDF
-
     y, x = np.mgrid[0:res, 0:res] / (res - 1)
     r2 = ((x - 0.5) ** 2 + (y - 0.5) ** 2)[..., None]
     p = 0.35 + 0.65 * np.exp(-1.5 * r2) * np.array([1.0, 0.85, 0.7])
@@ -75,8 +71,6 @@ def planted_pqp(res: int = 32):
 
 def ring_lights(n: int):
     """``n`` directional lights on a cone around the view axis, total irradiance 3."""
-    from ..render.scene import Light
-
     out = []
     for k in range(n):
         a = 2 * np.pi * (k + 0.25) / n
@@ -85,95 +79,27 @@ def ring_lights(n: int):
 
 
 def run(args) -> dict:
-    from ..errors import BRDFactorError, InputError
-    from ..render.gpu import adapter_summary
-    from ..render.materials import LambertMaterial, tabulate
-    from ..render.meshes import get_mesh
-    from ..render.renderer import Renderer
-    from ..render.scene import Camera
-
-    w, h = _size(args.size)
-    if args.frames < 1:
-        raise InputError(f"--frames must be >= 1, got {args.frames}")
-    try:
-        counts = [int(c) for c in args.lights.split(",") if c.strip()]
-    except ValueError:
-        raise InputError(f"--lights {args.lights!r}: expected comma-separated integers") from None
-    if not counts or min(counts) < 1:
-        raise InputError(f"--lights {args.lights!r}: light counts must be >= 1")
-    if args.factors:
-        from ..factor.model import FactoredBRDF
-        from ..registry import open_source
-
-        fac = open_source(args.factors)
-        if not isinstance(fac, FactoredBRDF):
-            raise InputError(f"--factors {args.factors}: not a factored BRDF ({type(fac).__name__})")
-    else:
-        fac = planted_pqp(32)
-    try:
-        mesh = get_mesh(args.mesh)
-    except BRDFactorError as exc:
-        if args.mesh != DEFAULT_MESH:
-            raise
-        print(f"note: {exc}; using the procedural {FALLBACK_MESH} instead")
-        mesh = get_mesh(FALLBACK_MESH)
+    w, h = parse_size(args.size, minimum=16)
+    counts = _light_counts(args)
+    fac = _factors(args.factors)
+    mesh = _mesh(args.mesh)
     lo, hi = mesh.bounds()
     centre = (lo + hi) / 2
     radius = float(np.linalg.norm(hi - lo) / 2)
     cam = Camera(eye=centre + np.array([0.0, 0.1, 2.9]) * radius, target=centre, fov_y=40.0, width=w, height=h)
     fac.check_format(args.texture_format)
-    materials = {"factored": fac, "lambert": LambertMaterial([0.8, 0.8, 0.8])}
-    formats = {"factored": args.texture_format}
-    if args.texture_format != "unorm8":  # the linear 8-bit twin (same texels): the cost of decoding
-        from ..factor.model import FactoredBRDF
-
-        materials["factored_unorm8"] = FactoredBRDF(fac.textures, fac.alpha, fac.layout, fac.maps,
-                                                    name=f"{fac.name} (linear)", interpolation="linear")
-        formats["factored_unorm8"] = "unorm8"
-    if not args.no_tabulated:
-        materials["tabulated"] = tabulate(fac)
+    materials, formats = _modes(fac, args.texture_format, not args.no_tabulated)
     r = Renderer(texture_format=args.texture_format)
     coverage = float(r.render(mesh, materials["lambert"], cam, ring_lights(1)).mask.mean())
-    block = 1  # alternate the modes frame by frame: load on the machine hits them alike
-    rows = []
-    for n in counts:
-        lights = ring_lights(n)
-        times = {m: [] for m in materials}
-        for m, mat in materials.items():  # warm-up: pipelines, uploads
-            r.time_frames(mesh, mat, cam, lights, frames=1, warmup=1, texture_format=formats.get(m))
-        done = 0
-        while done < args.frames:
-            k = min(block, args.frames - done)
-            for m, mat in materials.items():
-                times[m].extend(r.time_frames(mesh, mat, cam, lights, frames=k, warmup=0,
-                                              texture_format=formats.get(m)))
-            done += k
-        row = {"lights": n}
-        for m in materials:
-            t = np.asarray(times[m])
-            row[f"fps_{m}"] = float(1.0 / np.median(t))
-            row[f"ms_{m}_median"] = float(1e3 * np.median(t))
-            row[f"ms_{m}_p90"] = float(1e3 * np.percentile(t, 90))
-        row["ratio_factored_lambert"] = row["fps_factored"] / row["fps_lambert"]
-        if "factored_unorm8" in materials:
-            row["ratio_factored_unorm8_lambert"] = row["fps_factored_unorm8"] / row["fps_lambert"]
-        if "tabulated" in materials:
-            row["ratio_tabulated_lambert"] = row["fps_tabulated"] / row["fps_lambert"]
-        rows.append(row)
-    bits = 16 if args.texture_format == "float16" else 8
-    storage = {"factored": fac.storage_bytes(bits, encoding=args.texture_format),
-               "lambert": materials["lambert"].storage_bytes()}
-    if "factored_unorm8" in materials:
-        storage["factored_unorm8"] = materials["factored_unorm8"].storage_bytes(8)
-    if "tabulated" in materials:
-        storage["tabulated"] = materials["tabulated"].storage_bytes(16)
+    rows = [_time_lights(r, mesh, cam, n, materials, formats, args.frames) for n in counts]
     result = {
         "adapter": adapter_summary(), "size": [w, h], "mesh": mesh.name, "triangles": mesh.n_triangles,
         "coverage": coverage, "frames": args.frames, "texture_format": args.texture_format,
         "modes": {m: formats.get(m, "-") for m in materials},
         "factored": {"name": fac.name, "layout": fac.layout.name,
                      "resolutions": [list(t.shape[:2]) for t in fac.textures]},
-        "results": rows, "storage_bytes": storage, "paper": PAPER, "target_ratio_4_lights": TARGET_RATIO,
+        "results": rows, "storage_bytes": _storage(fac, materials, args.texture_format), "paper": PAPER,
+        "target_ratio_4_lights": TARGET_RATIO,
     }
     for m in materials:
         result[f"fps_{m}"] = {str(row["lights"]): row[f"fps_{m}"] for row in rows}
@@ -182,6 +108,94 @@ def run(args) -> dict:
             result[key] = {str(row["lights"]): row[key] for row in rows}
     _print(result, materials)
     return result
+
+
+def _light_counts(args) -> list:
+    """Check ``--frames`` and parse ``--lights`` (comma-separated counts, each >= 1)."""
+    if args.frames < 1:
+        raise InputError(f"--frames must be >= 1, got {args.frames}")
+    try:
+        counts = [int(c) for c in args.lights.split(",") if c.strip()]
+    except ValueError:
+        raise InputError(f"--lights {args.lights!r}: expected comma-separated integers") from None
+    if not counts or min(counts) < 1:
+        raise InputError(f"--lights {args.lights!r}: light counts must be >= 1")
+    return counts
+
+
+def _factors(path):
+    """The factored BRDF of ``--factors``, or :func:`planted_pqp` when none is given."""
+    if not path:
+        return planted_pqp(32)
+    fac = open_source(path)
+    if not isinstance(fac, FactoredBRDF):
+        raise InputError(f"--factors {path}: not a factored BRDF ({type(fac).__name__})")
+    return fac
+
+
+def _mesh(spec):
+    """The mesh *spec*; the procedural :data:`FALLBACK_MESH` when the default one is absent."""
+    try:
+        return get_mesh(spec)
+    except BRDFactorError as exc:
+        if spec != DEFAULT_MESH:
+            raise
+        print(f"note: {exc}; using the procedural {FALLBACK_MESH} instead")
+        return get_mesh(FALLBACK_MESH)
+
+
+def _modes(fac, texture_format: str, tabulated: bool) -> tuple:
+    """The timed materials (factored, its unorm8 twin, lambert, tabulated) and the texture
+    format of each factored one. -> ``(materials, formats)``."""
+    materials = {"factored": fac, "lambert": LambertMaterial([0.8, 0.8, 0.8])}
+    formats = {"factored": texture_format}
+    if texture_format != "unorm8":  # the linear 8-bit twin (same texels): the cost of decoding
+        materials["factored_unorm8"] = FactoredBRDF(fac.textures, fac.alpha, fac.layout, fac.maps,
+                                                    name=f"{fac.name} (linear)", interpolation="linear")
+        formats["factored_unorm8"] = "unorm8"
+    if tabulated:
+        materials["tabulated"] = tabulate(fac)
+    return materials, formats
+
+
+def _time_lights(r, mesh, cam, n: int, materials: dict, formats: dict, frames: int) -> dict:
+    """fps and frame times of every mode under *n* lights, the modes alternating frame by
+    frame (load on the machine hits them alike); ratios to Lambertian."""
+    lights = ring_lights(n)
+    times = {m: [] for m in materials}
+    for m, mat in materials.items():  # warm-up: pipelines, uploads
+        r.time_frames(mesh, mat, cam, lights, frames=1, warmup=1, texture_format=formats.get(m))
+    block, done = 1, 0
+    while done < frames:
+        k = min(block, frames - done)
+        for m, mat in materials.items():
+            times[m].extend(r.time_frames(mesh, mat, cam, lights, frames=k, warmup=0,
+                                          texture_format=formats.get(m)))
+        done += k
+    row = {"lights": n}
+    for m in materials:
+        t = np.asarray(times[m])
+        row[f"fps_{m}"] = float(1.0 / np.median(t))
+        row[f"ms_{m}_median"] = float(1e3 * np.median(t))
+        row[f"ms_{m}_p90"] = float(1e3 * np.percentile(t, 90))
+    row["ratio_factored_lambert"] = row["fps_factored"] / row["fps_lambert"]
+    if "factored_unorm8" in materials:
+        row["ratio_factored_unorm8_lambert"] = row["fps_factored_unorm8"] / row["fps_lambert"]
+    if "tabulated" in materials:
+        row["ratio_tabulated_lambert"] = row["fps_tabulated"] / row["fps_lambert"]
+    return row
+
+
+def _storage(fac, materials: dict, texture_format: str) -> dict:
+    """Bytes of each representation as the GPU holds it."""
+    bits = 16 if texture_format == "float16" else 8
+    storage = {"factored": fac.storage_bytes(bits, encoding=texture_format),
+               "lambert": materials["lambert"].storage_bytes()}
+    if "factored_unorm8" in materials:
+        storage["factored_unorm8"] = materials["factored_unorm8"].storage_bytes(8)
+    if "tabulated" in materials:
+        storage["tabulated"] = materials["tabulated"].storage_bytes(16)
+    return storage
 
 
 def _print(res, materials):

@@ -26,6 +26,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import brdfactor
+
+from ..directions import merl_grid
+from ..formats.merl2003 import write_merl
+from ..testing import shared_root
+
 NAME = "sources"
 HELP = "evaluation time of the 1,458,000 MERL-grid pairs for each source kind"
 
@@ -33,8 +39,6 @@ TARGETS = {"MERL nearest": 1.0, "MERL trilinear": 1.0, "Neural-BRDF": 1.0, "RGL"
 
 
 def add_arguments(p):
-    from ..testing import shared_root
-
     root = shared_root()
     p.add_argument("--model", default="ggx", help="analytic baseline model spec (default: ggx)")
     p.add_argument("--rgl", default=str(root / "rgl" / "aurora_white_rgb.bsdf"),
@@ -55,8 +59,6 @@ def _time(src, wi, wo, repeat):
 
 def _sources(args, tmpdir):
     """Yield (label, source or None, note)."""
-    import brdfactor
-
     try:
         base = brdfactor.open_source(args.model)
     except brdfactor.BRDFactorError as exc:
@@ -64,16 +66,10 @@ def _sources(args, tmpdir):
         yield "analytic", base, f"--model {args.model!r} unusable ({exc}); lambert used"
     else:
         yield "analytic", base, base.name
-    try:
-        from ..formats.merl2003 import write_merl
-    except ImportError:
-        yield "MERL nearest", None, "MERL reader (formats/merl2003.py) not available"
-        yield "MERL trilinear", None, "MERL reader (formats/merl2003.py) not available"
-    else:
-        path = write_merl(base, Path(tmpdir) / "bench.binary")
-        merl = brdfactor.open_source(path)
-        yield "MERL nearest", merl.with_interpolation("nearest"), f"{base.name} tabulated"
-        yield "MERL trilinear", merl.with_interpolation("trilinear"), f"{base.name} tabulated"
+    path = write_merl(base, Path(tmpdir) / "bench.binary")
+    merl = brdfactor.open_source(path)
+    yield "MERL nearest", merl.with_interpolation("nearest"), f"{base.name} tabulated"
+    yield "MERL trilinear", merl.with_interpolation("trilinear"), f"{base.name} tabulated"
     for label, path, module in (("Neural-BRDF", args.nbrdf, "nbrdf2021"), ("RGL", args.rgl, "rgl2018")):
         if not Path(path).exists():
             yield label, None, f"{path} absent"
@@ -92,8 +88,6 @@ def _sources(args, tmpdir):
 
 
 def run(args) -> dict:
-    from ..directions import merl_grid
-
     wi, wo = merl_grid()[:2]
     n = wi.shape[0]
     rows = []

@@ -1,10 +1,12 @@
 """``brdfactor batch INPUTS... -o OUTDIR``: every method on every material, in parallel (Dask)."""
 from __future__ import annotations
 
+from ..errors import InputError
+from ..evaluation.batch import BatchOptions, run_batch
+from ..evaluation.methods import METHODS, TEXEL_BUDGET
+
 
 def register(sub):
-    from ..evaluation.methods import METHODS, TEXEL_BUDGET
-
     p = sub.add_parser(
         "batch", help="evaluate methods at equal storage over whole databases (parallel, resumable)",
         description=f"Fit and evaluate every method on every material of INPUTS, all at {TEXEL_BUDGET} "
@@ -16,7 +18,7 @@ def register(sub):
                         "(all 61 samples), or source specs")
     p.add_argument("-o", "--out", required=True, metavar="OUTDIR", help="output folder")
     p.add_argument("--methods", default="paper,best",
-                   help=f"comma-separated methods, or 'all' (default paper,best; choices: {', '.join(METHODS)})")
+                   help=f"comma-separated methods, or 'all' (default paper,best; choices: {', '.join(METHODS.choices)})")
     p.add_argument("--workers", type=int, default=2,
                    help="LocalCluster worker processes, 1 thread each (default 2; 0: run in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -37,9 +39,6 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..errors import InputError
-    from ..evaluation.batch import run_batch
-
     images = () if args.images.strip() in ("", "none") else tuple(
         s.strip() for s in args.images.split(",") if s.strip())
     if args.workers < 0:

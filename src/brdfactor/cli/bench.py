@@ -11,6 +11,8 @@ import importlib
 import json
 import pkgutil
 
+from .._io import write_text_atomic
+
 
 def _bench_modules():
     pkg = importlib.import_module("brdfactor.bench")
@@ -37,8 +39,6 @@ def register(sub):
 
 
 def _run(mod, args) -> int:
-    from .._io import write_text_atomic
-
     result = mod.run(args)
     if args.json:
         write_text_atomic(args.json, json.dumps(result, indent=2, default=float) + "\n")

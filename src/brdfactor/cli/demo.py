@@ -21,6 +21,21 @@ from pathlib import Path
 
 import numpy as np
 
+import brdfactor
+
+from .._io import atomic_path, write_text_atomic
+from .._optional import require
+from ..factor.io import save
+from ..plot.factors import plot_factor_maps, save_texture_pngs
+from ..render import gpu
+from ..render.images import heatmap, write_png
+from ..render.meshes import get_mesh
+from ..render.metrics import compare, flip
+from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
+from ..render.renderer import Renderer
+from ._options import parse_size
+from .render import parse_camera, parse_light
+
 
 def register(sub):
     p = sub.add_parser("demo", help="fit the default material, render it, write out/demo/",
@@ -42,9 +57,6 @@ DEMO_CAMERA = "25,22,2.7,40"
 
 
 def _comparison_figure(path, exact, test, diff, metrics, title):
-    from .._io import atomic_path
-    from .._optional import require
-
     matplotlib = require("matplotlib", "the demo's comparison figure")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -65,15 +77,6 @@ def _comparison_figure(path, exact, test, diff, metrics, title):
 
 
 def run(args) -> int:
-    import brdfactor
-    from ..factor.io import save
-    from ..plot.factors import plot_factor_maps, save_texture_pngs
-    from ..render.images import heatmap, write_png
-    from ..render.meshes import get_mesh
-    from ..render.metrics import compare, flip
-    from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
-    from .render import parse_camera, parse_light, parse_size
-
     t_all = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -94,75 +97,84 @@ def run(args) -> int:
     w, h = parse_size(args.size)
     camera = parse_camera(DEMO_CAMERA, w, h)
     lights = [parse_light(s) for s in DEMO_LIGHTS]
-    renderer = None
-    if not args.cpu:
-        from ..render import gpu
-
-        if gpu.available():
-            from ..render.renderer import Renderer
-
-            renderer = Renderer(texture_format=fac.storage_8bit)
+    renderer = None if args.cpu or not gpu.available() else Renderer(texture_format=fac.storage_8bit)
     t0 = time.perf_counter()
-    if renderer is not None:
-        mesh = get_mesh(args.mesh)
-        print(f"[3/4] rendering on the GPU ({gpu.adapter_summary()}): {mesh.name}, "
-              f"{mesh.n_triangles:,} triangles, {w}×{h}, 3 lights")
-        res = renderer.render(mesh, fac, camera, lights, exposure=1.0, operator="reinhard")
-        test, test_hdr = res.image / 255.0, res.hdr
-        frame_ms = float(np.median(renderer.time_frames(mesh, fac, camera, lights, frames=10)) * 1e3)
-        gb = renderer.gbuffer(mesh, camera)
-        where = f"GPU, {mesh.name}"
-    else:
-        print(f"[3/4] no GPU: shading the ray-traced sphere on the CPU, {w}×{h}, 3 lights")
-        gb = raytrace_sphere_gbuffer(camera)
-        test_hdr, test = shade_gbuffer(gb, camera, lights, fac, quantize=fac.storage_8bit)
-        frame_ms, where = None, "CPU, sphere"
+    test, test_hdr, gb, frame_ms, where = _render(args, renderer, fac, camera, lights)
     t_render = time.perf_counter() - t0
     print("[4/4] shading the exact BRDF on the same pixels (CPU reference) and comparing")
     t0 = time.perf_counter()
     ex_hdr, ex = shade_gbuffer(gb, camera, lights, source)
     t_exact = time.perf_counter() - t0
     metrics = compare(ex, test, ex_hdr, test_hdr, gb.mask)
+    _write_images(out, ex, test, metrics, source.name)
+    summary = {
+        "material": args.material, "layout": fac.layout.name, "resolution": args.resolution,
+        "lam": fac.meta.get("lam", lam), "alpha": fac.alpha.tolist(),
+        "storage_bytes_8bit": fac.storage_bytes(8), "fit_seconds": t_fit,
+        "fit_errors": fac.meta.get("errors", {}), "render": where, "size": [w, h],
+        "gpu_frame_ms": frame_ms, "render_seconds": t_render, "exact_seconds": t_exact,
+        "image_metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float))},
+        "total_seconds": time.perf_counter() - t_all,
+    }
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
+    _print_summary(args, source, fac, summary, metrics, out, stem)
+    return 0
+
+
+def _render(args, renderer, fac, camera, lights) -> tuple:
+    """Step 3: the factored BRDF rendered on the GPU (and timed), or with no *renderer*
+    shaded on the ray-traced sphere by the CPU reference.
+    -> ``(image, hdr, G-buffer, ms per frame or None, where)``."""
+    w, h = camera.width, camera.height
+    if renderer is None:
+        print(f"[3/4] no GPU: shading the ray-traced sphere on the CPU, {w}×{h}, 3 lights")
+        gb = raytrace_sphere_gbuffer(camera)
+        test_hdr, test = shade_gbuffer(gb, camera, lights, fac, quantize=fac.storage_8bit)
+        return test, test_hdr, gb, None, "CPU, sphere"
+    mesh = get_mesh(args.mesh)
+    print(f"[3/4] rendering on the GPU ({gpu.adapter_summary()}): {mesh.name}, "
+          f"{mesh.n_triangles:,} triangles, {w}×{h}, 3 lights")
+    res = renderer.render(mesh, fac, camera, lights, exposure=1.0, operator="reinhard")
+    frame_ms = float(np.median(renderer.time_frames(mesh, fac, camera, lights, frames=10)) * 1e3)
+    return res.image / 255.0, res.hdr, renderer.gbuffer(mesh, camera), frame_ms, f"GPU, {mesh.name}"
+
+
+def _write_images(out: Path, ex, test, metrics: dict, title: str):
+    """render.png, exact.png, difference.png (ꟻLIP map) and comparison.png."""
     diff = heatmap(flip(ex, test)[1], vmax=1.0)
     write_png(out / "render.png", test)
     write_png(out / "exact.png", ex)
     write_png(out / "difference.png", diff)
     _comparison_figure(out / "comparison.png", ex, test, diff / 255.0 if diff.dtype == np.uint8 else diff,
-                       metrics, source.name)
-    errors = fac.meta.get("errors", {})
-    summary = {
-        "material": args.material, "layout": fac.layout.name, "resolution": args.resolution,
-        "lam": fac.meta.get("lam", lam), "alpha": fac.alpha.tolist(),
-        "storage_bytes_8bit": fac.storage_bytes(8), "fit_seconds": t_fit,
-        "fit_errors": errors, "render": where, "size": [w, h],
-        "gpu_frame_ms": frame_ms, "render_seconds": t_render, "exact_seconds": t_exact,
-        "image_metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float))},
-        "total_seconds": time.perf_counter() - t_all,
-    }
-    from .._io import write_text_atomic
+                       metrics, title)
 
-    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
 
-    def pick(d, *keys):
-        for k in keys:
-            if isinstance(d, dict) and k in d:
-                d = d[k]
-            else:
-                return None
-        return d
+def _pick(d, *keys):
+    """``d[k0][k1]...``, or None where a key is missing."""
+    for k in keys:
+        if isinstance(d, dict) and k in d:
+            d = d[k]
+        else:
+            return None
+    return d
 
-    rel = pick(errors, "validation", "8bit", "rel_rms")
-    logr = pick(errors, "validation", "8bit", "log_rmse")
+
+def _print_summary(args, source, fac, summary: dict, metrics: dict, out: Path, stem: str):
+    """The closing lines: fit, render and comparison figures, the files written."""
+    errors = summary["fit_errors"]
+    rel = _pick(errors, "validation", "8bit", "rel_rms")
+    logr = _pick(errors, "validation", "8bit", "log_rmse")
+    t_fit, frame_ms = summary["fit_seconds"], summary["gpu_frame_ms"]
+    w, h = summary["size"]
     print()
     print(f"  material       {source.name} ({args.material})")
     print(f"  factorization  α·p·q·p, 2 maps {args.resolution}×{args.resolution}, "
           f"{fac.storage_bytes(8):,} bytes at 8 bit, α = {np.array2string(fac.alpha, precision=4)}")
     print(f"  fit            {t_fit:.2f} s" + (f", validation (8-bit maps): relative RMS {rel:.3f}, "
                                                 f"log RMSE {logr:.3f}" if rel is not None else ""))
-    print(f"  render         {where}, {w}×{h}" + (f", {frame_ms:.1f} ms/frame" if frame_ms else ""))
+    print(f"  render         {summary['render']}, {w}×{h}" + (f", {frame_ms:.1f} ms/frame" if frame_ms else ""))
     print(f"  vs exact       PSNR {metrics['psnr_masked']:.2f} dB, ꟻLIP {metrics['flip_masked']:.4f} "
           f"(covered pixels)")
     print(f"  wrote          {out}/: {stem}.bfac factors.png p.png q.png render.png exact.png "
           f"difference.png comparison.png summary.json")
     print(f"  total          {summary['total_seconds']:.1f} s")
-    return 0

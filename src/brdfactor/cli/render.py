@@ -10,12 +10,29 @@ and writes ``OUT_exact.png``, ``OUT_diff.png`` (the ꟻLIP error map) and
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .._io import write_text_atomic
+from .._json import to_jsonable
+from ..errors import InputError, SpecError
+from ..factor.model import FactoredBRDF
+from ..registry import open_source
+from ..render import gpu
+from ..render.images import heatmap, write_hdr, write_png
+from ..render.meshes import get_mesh
+from ..render.metrics import compare, flip
+from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
+from ..render.renderer import Renderer
+from ..render.scene import Camera, Light
+from ._options import parse_size
 
 LIGHT_HELP = """\
 light, repeatable: KIND:x,y,z[:r,g,b | :i] with KIND 'dir' (x,y,z the direction toward
@@ -49,7 +66,7 @@ def register(sub):
     p = sub.add_parser(
         "render", help="render a factor file or any BRDF source on a mesh (PNG)",
         description=DESCRIPTION,
-        formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", metavar="FILE_OR_SOURCE",
                    help="factor file, BRDF file, PATH#MEMBER, or MODEL:param=value,...")
     p.add_argument("-o", "--out", required=True, metavar="OUT.png", help="output PNG")
@@ -79,8 +96,6 @@ def register(sub):
 
 # ----------------------------------------------------------------- parsing
 def _floats(text: str, n, what: str):
-    from ..errors import SpecError
-
     try:
         vals = [float(x) for x in text.split(",")]
     except ValueError:
@@ -91,25 +106,8 @@ def _floats(text: str, n, what: str):
     return vals
 
 
-def parse_size(text: str):
-    """``"1280x1024"`` -> (1280, 1024)."""
-    from ..errors import SpecError
-
-    parts = text.lower().split("x")
-    try:
-        w, h = (int(x) for x in parts)
-    except ValueError:
-        raise SpecError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x1024") from None
-    if not (1 <= w <= 8192 and 1 <= h <= 8192):
-        raise SpecError(f"--size {text!r}: width and height must be within 1..8192")
-    return w, h
-
-
 def parse_light(text: str):
     """``dir:x,y,z[:rgb]`` / ``point:x,y,z[:rgb]`` -> :class:`~brdfactor.render.scene.Light`."""
-    from ..errors import SpecError
-    from ..render.scene import Light
-
     parts = text.strip().split(":")
     kinds = {"dir": "directional", "directional": "directional", "point": "point"}
     if len(parts) not in (2, 3) or parts[0] not in kinds:
@@ -125,9 +123,6 @@ def parse_light(text: str):
 
 def parse_camera(text: str, width: int, height: int):
     """Orbit ``az,el,dist[,fov]`` or ``eye=.. target=.. up=.. fov=..`` -> Camera."""
-    from ..errors import SpecError
-    from ..render.scene import Camera
-
     text = text.strip()
     if "=" in text:
         kw = {}
@@ -163,21 +158,12 @@ def _renderer(args):
     if args.cpu:
         return None
     try:
-        from ..render import gpu
-
-        if not gpu.available():
-            return None
-        from ..render.renderer import Renderer
-
-        return Renderer(texture_format=args.texture_format)
+        return Renderer(texture_format=args.texture_format) if gpu.available() else None
     except ImportError:
         return None
 
 
 def _gbuffer(args, renderer, mesh, camera):
-    from ..errors import InputError
-    from ..render.reference import raytrace_sphere_gbuffer
-
     if renderer is not None:
         return renderer.gbuffer(mesh, camera), "GPU G-buffer"
     if args.mesh.split(":")[0].split("@")[0] == "sphere":
@@ -187,13 +173,57 @@ def _gbuffer(args, renderer, mesh, camera):
                      f"use --mesh sphere for the CPU reference")
 
 
-def run(args) -> int:
-    from ..errors import SpecError
-    from ..factor.model import FactoredBRDF
-    from ..registry import open_source
-    from ..render.meshes import get_mesh
-    from ..render.reference import shade_gbuffer
+@dataclass(frozen=True)
+class _Job:
+    """The command, parsed and checked: output, scene, sources and the renderer (or None)."""
 
+    out: Path
+    size: tuple
+    lights: list
+    camera: Camera
+    source: object
+    exact: object
+    mesh: object
+    renderer: object
+    texture_format: str
+
+
+@dataclass(frozen=True)
+class _Image:
+    """A rendered image: display (sRGB) and linear radiance, coverage, how it was made,
+    and the G-buffer it was shaded on (None for the GPU's own render)."""
+
+    srgb: np.ndarray
+    hdr: np.ndarray
+    mask: np.ndarray
+    how: str
+    gbuffer: object
+
+
+def run(args) -> int:
+    job = _job(args)
+    t0 = time.perf_counter()
+    img = _render(args, job)
+    dt = time.perf_counter() - t0
+    mesh_name = "exact sphere (ray-traced)" if img.gbuffer is not None and job.renderer is None else job.mesh.name
+    n_tri = 0 if job.renderer is None else job.mesh.n_triangles
+    outputs = {job.out: ("png", img.srgb)}
+    if args.hdr:
+        outputs[job.out.with_suffix(".pfm")] = ("hdr", img.hdr)
+    metrics = None
+    if job.exact is not None:
+        metrics = _compare_exact(args, job, img, {"mesh": mesh_name, "triangles": n_tri}, outputs)
+    _write_all(outputs)
+    w, h = job.size
+    tri = f" ({n_tri:,} triangles)" if n_tri else ""
+    print(f"{job.out}: {w}x{h}, {job.source.name} on {mesh_name}{tri}, {img.how}, {dt:.2f} s")
+    if metrics is not None:
+        _print_metrics(job.exact.name, metrics, list(outputs)[1:])
+    return 0
+
+
+def _job(args) -> _Job:
+    """Parse and check the arguments; open the sources and the mesh."""
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise SpecError(f"-o {args.out!r}: the output must be a .png file")
@@ -206,61 +236,54 @@ def run(args) -> int:
     exact = open_source(args.compare_exact) if args.compare_exact else None
     mesh = get_mesh(args.mesh)  # validated even when the sphere is ray-traced
     renderer = _renderer(args)
-    q = tf = args.texture_format or getattr(source, "storage_8bit", "unorm8")
-    t0 = time.perf_counter()
-    gb = None
-    if isinstance(source, FactoredBRDF) and renderer is not None:
-        res = renderer.render(mesh, source, camera, lights, exposure=args.exposure, operator=args.tonemap,
-                              texture_format=tf)
-        srgb, hdr, mask, how = res.image, res.hdr, res.mask, "GPU"
-    else:
-        gb, how = _gbuffer(args, renderer, mesh, camera)
-        hdr, srgb = shade_gbuffer(gb, camera, lights, source, args.exposure, args.tonemap, quantize=q,
-                                  progress=_tty())
-        mask, how = gb.mask, f"CPU reference on the {how}"
-    dt = time.perf_counter() - t0
-    mesh_name = "exact sphere (ray-traced)" if gb is not None and renderer is None else mesh.name
-    n_tri = 0 if renderer is None else mesh.n_triangles
-    outputs = {out: ("png", srgb)}
-    if args.hdr:
-        outputs[out.with_suffix(".pfm")] = ("hdr", hdr)
-    metrics = None
-    if exact is not None:
-        from ..render.images import heatmap
-        from ..render.metrics import compare, flip
+    tf = args.texture_format or getattr(source, "storage_8bit", "unorm8")
+    return _Job(out, (w, h), lights, camera, source, exact, mesh, renderer, tf)
 
-        if gb is None:
-            gb, _ = _gbuffer(args, renderer, mesh, camera)
-        ex_hdr, ex_srgb = shade_gbuffer(gb, camera, lights, exact, args.exposure, args.tonemap,
-                                        progress=_tty())
-        test = srgb / 255.0 if srgb.dtype == np.uint8 else srgb
-        metrics = compare(ex_srgb, test, ex_hdr, hdr, mask)
-        metrics.update({"source": args.source, "exact": args.compare_exact, "mesh": mesh_name,
-                        "triangles": n_tri, "size": [w, h], "render": how,
-                        "texture_format": tf, "exposure": args.exposure,
-                        "tonemap": args.tonemap, "covered_pixels": int(np.count_nonzero(mask))})
-        stem = out.with_suffix("")
-        outputs[Path(f"{stem}_exact.png")] = ("png", ex_srgb)
-        outputs[Path(f"{stem}_diff.png")] = ("png", heatmap(flip(ex_srgb, test)[1], vmax=1.0))
-        if args.hdr:
-            outputs[Path(f"{stem}_exact.pfm")] = ("hdr", ex_hdr)
-        outputs[Path(f"{stem}_metrics.json")] = ("json", metrics)
-    _write_all(outputs)
-    tri = f" ({n_tri:,} triangles)" if n_tri else ""
-    print(f"{out}: {w}x{h}, {source.name} on {mesh_name}{tri}, {how}, {dt:.2f} s")
-    if metrics is not None:
-        print(f"  vs exact {exact.name}: PSNR {_fmt(metrics['psnr'])} dB "
-              f"(covered pixels {_fmt(metrics.get('psnr_masked'))} dB), "
-              f"FLIP {metrics['flip']:.4f} (covered {_fmt(metrics.get('flip_masked'), 4)}), "
-              f"HDR PSNR {_fmt(metrics.get('psnr_hdr'))} dB")
-        for p in list(outputs)[1:]:
-            print(f"  wrote {p}")
-    return 0
+
+def _render(args, job: _Job) -> _Image:
+    """A factored BRDF on the GPU; any other source (or no GPU) by the CPU reference."""
+    if isinstance(job.source, FactoredBRDF) and job.renderer is not None:
+        res = job.renderer.render(job.mesh, job.source, job.camera, job.lights, exposure=args.exposure,
+                                  operator=args.tonemap, texture_format=job.texture_format)
+        return _Image(res.image, res.hdr, res.mask, "GPU", None)
+    gb, how = _gbuffer(args, job.renderer, job.mesh, job.camera)
+    hdr, srgb = shade_gbuffer(gb, job.camera, job.lights, job.source, args.exposure, args.tonemap,
+                              quantize=job.texture_format, progress=_tty())
+    return _Image(srgb, hdr, gb.mask, f"CPU reference on the {how}", gb)
+
+
+def _compare_exact(args, job: _Job, img: _Image, where: dict, outputs: dict) -> dict:
+    """Shade the exact source on the same G-buffer and compare; add the exact image, the
+    ꟻLIP map and the metrics to *outputs*. -> the metrics."""
+    gb = img.gbuffer if img.gbuffer is not None else _gbuffer(args, job.renderer, job.mesh, job.camera)[0]
+    ex_hdr, ex_srgb = shade_gbuffer(gb, job.camera, job.lights, job.exact, args.exposure, args.tonemap,
+                                    progress=_tty())
+    test = img.srgb / 255.0 if img.srgb.dtype == np.uint8 else img.srgb
+    metrics = compare(ex_srgb, test, ex_hdr, img.hdr, img.mask)
+    metrics.update({"source": args.source, "exact": args.compare_exact, **where,
+                    "size": list(job.size), "render": img.how,
+                    "texture_format": job.texture_format, "exposure": args.exposure,
+                    "tonemap": args.tonemap, "covered_pixels": int(np.count_nonzero(img.mask))})
+    stem = job.out.with_suffix("")
+    outputs[Path(f"{stem}_exact.png")] = ("png", ex_srgb)
+    outputs[Path(f"{stem}_diff.png")] = ("png", heatmap(flip(ex_srgb, test)[1], vmax=1.0))
+    if args.hdr:
+        outputs[Path(f"{stem}_exact.pfm")] = ("hdr", ex_hdr)
+    outputs[Path(f"{stem}_metrics.json")] = ("json", metrics)
+    return metrics
+
+
+def _print_metrics(exact_name: str, metrics: dict, written):
+    """The comparison's figures and the extra files written."""
+    print(f"  vs exact {exact_name}: PSNR {_fmt(metrics['psnr'])} dB "
+          f"(covered pixels {_fmt(metrics.get('psnr_masked'))} dB), "
+          f"FLIP {metrics['flip']:.4f} (covered {_fmt(metrics.get('flip_masked'), 4)}), "
+          f"HDR PSNR {_fmt(metrics.get('psnr_hdr'))} dB")
+    for p in written:
+        print(f"  wrote {p}")
 
 
 def _tty() -> bool:
-    import sys
-
     return sys.stderr.isatty()
 
 
@@ -272,10 +295,6 @@ def _fmt(x, nd=2):
 
 def _write_all(outputs: dict):
     """Write every output (each atomically), after all of them were computed."""
-    from .._io import write_text_atomic
-    from .._json import to_jsonable
-    from ..render.images import write_hdr, write_png
-
     for path, (kind, data) in outputs.items():
         if kind == "png":
             write_png(path, data)

@@ -8,17 +8,20 @@ vs λ and resolution, rendered comparisons and the metrics table
 """
 from __future__ import annotations
 
+from ..errors import InputError
+from ..evaluation.methods import METHODS
+from ..evaluation.report import REPORT_METHODS, build_report
+
 
 def register(sub):
-    from ..evaluation.report import DEFAULT_METHODS
-
     p = sub.add_parser("report", help="fit, compare and write an HTML results report",
                        description=__doc__.split("\n\n")[0])
     p.add_argument("sources", nargs="+", metavar="SOURCE",
                    help="file, PATH#MEMBER, preset or MODEL:param=value,...")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="output folder (DIR/index.html, DIR/img/)")
-    p.add_argument("--methods", default=",".join(DEFAULT_METHODS),
-                   help=f"comma-separated methods, or 'all' (default {','.join(DEFAULT_METHODS)})")
+    p.add_argument("--methods", default=",".join(REPORT_METHODS),
+                   help=f"comma-separated methods, or 'all' (default {','.join(REPORT_METHODS)}; "
+                        f"choices: {', '.join(METHODS.choices)})")
     p.add_argument("--size", type=int, default=256, help="rendered image side in pixels (default 256)")
     p.add_argument("--samples", type=int, default=50_000,
                    help="random pairs of the homomorphic fits (default 50000; 0 = the method's default)")
@@ -31,9 +34,6 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..errors import InputError
-    from ..evaluation.report import build_report
-
     if args.samples < 0 or args.validation <= 0:
         raise InputError("--samples must be >= 0 and --validation > 0")
     res = build_report(args.sources, args.out, methods=args.methods, size=args.size, gpu=not args.no_gpu,

@@ -20,17 +20,33 @@ generated shader; any other BRDF source is first tabulated at MERL resolution
 """
 from __future__ import annotations
 
+import argparse
 import math
+import os
 import time
+import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
+from PIL import Image
+
+from .._io import atomic_path
+from .._optional import require
+from ..errors import BRDFactorError, InputError
+from ..factor.model import FactoredBRDF
+from ..registry import open_source
+from ..render.gpu import ensure_runtime_dir, get_device
+from ..render.materials import tabulate
+from ..render.meshes import get_mesh
+from ..render.renderer import Renderer
+from ..render.scene import Camera, Light
+from ..render.shaders import source as shader_source
+from ._options import parse_size
 
 EXPOSURE_STEP = 2 ** 0.25
 
 
 def register(sub):
-    import argparse
-
     p = sub.add_parser("view", help="interactive real-time viewer of factor files (and other sources)",
                        description=__doc__.split("\n\n", 1)[1],
                        formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -84,14 +100,10 @@ class ViewState:
                          ce * math.cos(self.light_azimuth)])
 
     def camera(self, width: int, height: int):
-        from ..render.scene import Camera
-
         return Camera(eye=self.eye(), target=self.center.copy(), fov_y=40.0, width=width, height=height,
                       near=0.01 * self.radius, far=20.0 * self.radius)
 
     def lights(self, n: int = 1):
-        from ..render.scene import Light
-
         out = [Light("directional", self.light_direction(), [3.0, 3.0, 3.0])]
         for k in range(1, n):
             a = 2 * math.pi * k / max(n - 1, 1)
@@ -155,10 +167,6 @@ class ViewState:
 
 def load_materials(files, *, progress=print):
     """Open each file; factored BRDFs as they are, other sources tabulated."""
-    from ..factor.model import FactoredBRDF
-    from ..registry import open_source
-    from ..render.materials import tabulate
-
     out = []
     for f in files:
         src = open_source(f)
@@ -171,25 +179,11 @@ def load_materials(files, *, progress=print):
     return out
 
 
-def _parse_size(text):
-    from ..errors import SpecError
-
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise SpecError(f"--size {text!r}: expected WxH, e.g. 960x720") from None
-    if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise SpecError(f"--size {text!r}: width and height must be within 16..8192")
-    return w, h
-
-
 class _Blit:
     """Copies the renderer's display image onto the canvas texture."""
 
     def __init__(self, device, fmt):
-        from ..render.shaders import source
-
-        module = device.create_shader_module(code=source("blit"))
+        module = device.create_shader_module(code=shader_source("blit"))
         self.pipeline = device.create_render_pipeline(
             layout="auto", vertex={"module": module, "entry_point": "vs_full"},
             primitive={"topology": "triangle-list"},
@@ -226,11 +220,6 @@ def _read_rgba8(device, texture, width, height, bgra: bool) -> np.ndarray:
 
 def _init_glfw(glfw):
     """Initialise GLFW, or raise a one-line error (no display, no X server...)."""
-    import os
-    import warnings
-
-    from ..errors import BRDFactorError
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         ok = glfw.init()
@@ -242,21 +231,7 @@ def _init_glfw(glfw):
 
 
 def run(args) -> int:
-    from .._optional import require
-    from ..errors import InputError
-    from ..render.gpu import ensure_runtime_dir, get_device
-    from ..render.meshes import get_mesh
-    from ..render.renderer import Renderer
-
-    w, h = _parse_size(args.size)
-    if args.frames < 0:
-        raise InputError(f"--frames must be >= 0, got {args.frames}")
-    if args.screenshot and not args.frames:
-        raise InputError("--screenshot needs --frames N (the frame to save)")
-    if args.lights < 1:
-        raise InputError(f"--lights must be >= 1, got {args.lights}")
-    if not (math.isfinite(args.exposure) and args.exposure > 0):
-        raise InputError(f"--exposure must be a positive number, got {args.exposure}")
+    w, h = _check(args)
     ensure_runtime_dir()
     _init_glfw(require("glfw", "the interactive viewer"))
     materials = load_materials(args.files)
@@ -266,8 +241,35 @@ def run(args) -> int:
                       radius=float(np.max(hi - lo) / 2), center=(lo + hi) / 2)
     device = get_device()
     renderer = Renderer(texture_format=args.texture_format, device=device)
-
     rc_glfw = require("rendercanvas.glfw", "the interactive viewer")
+    canvas, context, fmt, can_read = _open_canvas(rc_glfw, device, w, h)
+    view = _Viewer(args, canvas, context, fmt, can_read, device, renderer, _Blit(device, fmt), mesh,
+                   materials, state)
+    canvas.add_event_handler(view.on_event, "pointer_down", "pointer_move", "pointer_up", "wheel", "key_down")
+    canvas.request_draw(view.draw)
+    rc_glfw.loop.run()
+    if args.screenshot:
+        view.save_screenshot(args.screenshot)
+    return 0
+
+
+def _check(args) -> tuple:
+    """Check the options; -> the window size ``(w, h)``."""
+    w, h = parse_size(args.size, minimum=16)
+    if args.frames < 0:
+        raise InputError(f"--frames must be >= 0, got {args.frames}")
+    if args.screenshot and not args.frames:
+        raise InputError("--screenshot needs --frames N (the frame to save)")
+    if args.lights < 1:
+        raise InputError(f"--lights must be >= 1, got {args.lights}")
+    if not (math.isfinite(args.exposure) and args.exposure > 0):
+        raise InputError(f"--exposure must be a positive number, got {args.exposure}")
+    return w, h
+
+
+def _open_canvas(rc_glfw, device, w: int, h: int) -> tuple:
+    """A window with a wgpu context in the preferred (non-sRGB) format, readable back when
+    the platform allows. -> ``(canvas, context, format, can_read)``."""
     canvas = rc_glfw.RenderCanvas(size=(w, h), title="brdfactor view", update_mode="continuous",
                                   max_fps=240, vsync=False)
     context = canvas.get_context("wgpu")
@@ -279,56 +281,73 @@ def run(args) -> int:
     except Exception:
         context.configure(device=device, format=fmt)
         can_read = False
-    blit = _Blit(device, fmt)
-    info = {"frames": 0, "times": [], "shot": None}
+    return canvas, context, fmt, can_read
 
-    def draw():
-        pw, ph = canvas.get_physical_size()
+
+@dataclass
+class _Viewer:
+    """The running window: draws a frame on request, applies input events, keeps the
+    frame times and (with ``--frames``) the last frame."""
+
+    args: object
+    canvas: object
+    context: object
+    fmt: str
+    can_read: bool
+    device: object
+    renderer: Renderer
+    blit: _Blit
+    mesh: object
+    materials: list
+    state: ViewState
+    frames: int = 0
+    times: list = field(default_factory=list)
+    shot: object = None
+
+    def draw(self):
+        pw, ph = self.canvas.get_physical_size()
         if pw < 1 or ph < 1:
             return
-        name, mat = materials[state.index]
-        cam = state.camera(pw, ph)
+        st, dev = self.state, self.device
+        name, mat = self.materials[st.index]
+        cam = st.camera(pw, ph)
         t0 = time.perf_counter()
-        cb = renderer.encode(mesh, mat, cam, state.lights(args.lights), exposure=state.exposure,
-                             operator=state.operator)
-        device.queue.submit([cb])
-        tex = context.get_current_texture()
-        device.queue.submit([blit.encode(renderer.display_texture, tex.create_view())])
-        renderer.wait()
-        info["times"] = (info["times"] + [time.perf_counter() - t0])[-30:]
-        info["frames"] += 1
-        ms = 1e3 * float(np.mean(info["times"]))
-        canvas.set_title(f"brdfactor view [{state.index + 1}/{len(materials)}] {name} | "
-                         f"{ms:.1f} ms ({1e3 / ms:.0f} fps) | exposure {state.exposure:.2f} {state.operator}")
-        if args.frames and info["frames"] >= args.frames:
-            if args.screenshot:
-                if can_read:
-                    info["shot"] = _read_rgba8(device, tex, pw, ph, fmt.startswith("bgra"))
-                else:
-                    info["shot"] = _read_rgba8(device, renderer.display_texture, pw, ph, False)
-            state.quit = True
-        if state.quit:
-            canvas.close()
+        cb = self.renderer.encode(self.mesh, mat, cam, st.lights(self.args.lights),
+                                  exposure=st.exposure, operator=st.operator)
+        dev.queue.submit([cb])
+        tex = self.context.get_current_texture()
+        dev.queue.submit([self.blit.encode(self.renderer.display_texture, tex.create_view())])
+        self.renderer.wait()
+        self.times = (self.times + [time.perf_counter() - t0])[-30:]
+        self.frames += 1
+        ms = 1e3 * float(np.mean(self.times))
+        self.canvas.set_title(f"brdfactor view [{st.index + 1}/{len(self.materials)}] {name} | "
+                              f"{ms:.1f} ms ({1e3 / ms:.0f} fps) | exposure {st.exposure:.2f} {st.operator}")
+        if self.args.frames and self.frames >= self.args.frames:
+            if self.args.screenshot:
+                self.shot = self._read_back(tex, pw, ph)
+            st.quit = True
+        if st.quit:
+            self.canvas.close()
 
-    def on_event(ev):
-        state.handle(ev)
-        if state.quit:
-            canvas.close()
+    def _read_back(self, tex, pw, ph) -> np.ndarray:
+        """The frame as presented (the window's texture), else the offscreen image."""
+        if self.can_read:
+            return _read_rgba8(self.device, tex, pw, ph, self.fmt.startswith("bgra"))
+        return _read_rgba8(self.device, self.renderer.display_texture, pw, ph, False)
 
-    canvas.add_event_handler(on_event, "pointer_down", "pointer_move", "pointer_up", "wheel", "key_down")
-    canvas.request_draw(draw)
-    rc_glfw.loop.run()
-    if args.screenshot:
-        if info["shot"] is None:
-            raise InputError(f"the window closed before frame {args.frames} was drawn; no screenshot")
-        from PIL import Image
+    def on_event(self, ev):
+        self.state.handle(ev)
+        if self.state.quit:
+            self.canvas.close()
 
-        from .._io import atomic_path
-
-        with atomic_path(args.screenshot) as tmp:
-            Image.fromarray(info["shot"], "RGB").save(tmp, format="PNG")
-        ms = 1e3 * float(np.mean(info["times"])) if info["times"] else float("nan")
-        where = "read back from the window" if can_read else "the offscreen image shown in the window"
-        print(f"{args.screenshot}: frame {info['frames']} ({info['shot'].shape[1]}x{info['shot'].shape[0]}, "
+    def save_screenshot(self, path):
+        """Write the saved frame as a PNG (atomically) and say so."""
+        if self.shot is None:
+            raise InputError(f"the window closed before frame {self.args.frames} was drawn; no screenshot")
+        with atomic_path(path) as tmp:
+            Image.fromarray(self.shot, "RGB").save(tmp, format="PNG")
+        ms = 1e3 * float(np.mean(self.times)) if self.times else float("nan")
+        where = "read back from the window" if self.can_read else "the offscreen image shown in the window"
+        print(f"{path}: frame {self.frames} ({self.shot.shape[1]}x{self.shot.shape[0]}, "
               f"{where}), {ms:.1f} ms per frame")
-    return 0

@@ -7,7 +7,7 @@
 * :mod:`.tables`   — summary tables (median and quartiles per dataset and method).
 """
 from .evaluate import cross_validated_evaluate, evaluate, fit_and_evaluate
-from .methods import DEFAULT_METHODS, METHODS, TEXEL_BUDGET, Method, get_method, parse_methods
+from .methods import COMPARISON_METHODS, METHODS, TEXEL_BUDGET, Method, get_method, parse_methods
 
 __all__ = ["evaluate", "cross_validated_evaluate", "fit_and_evaluate", "Method", "METHODS",
-           "DEFAULT_METHODS", "TEXEL_BUDGET", "get_method", "parse_methods"]
+           "COMPARISON_METHODS", "TEXEL_BUDGET", "get_method", "parse_methods"]

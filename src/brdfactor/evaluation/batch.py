@@ -40,11 +40,23 @@ import os
 import re
 import time
 import traceback
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from .._io import write_text_atomic
-from ..errors import InputError
+from .._json import to_jsonable
+from .._optional import require
+from .._progress import progress_bar
+from ..errors import BRDFactorError, InputError, unknown_choice
+from ..factor.io import save as save_factors
+from ..factor.model import FactoredBRDF
+from ..formats.curet1999 import CURETDatabase
+from ..registry import detect_format
+from .evaluate import IMAGES, fit_and_evaluate
+from .methods import parse_methods
+from .tables import summary_markdown
 
 #: formats a folder is searched for (others are skipped with a note)
 FOLDER_FORMATS = ("merl", "rgl", "nbrdf", "curet")
@@ -73,12 +85,19 @@ def safe_key(text: str) -> str:
 
 
 def _curet_materials(path: Path) -> list:
-    from ..formats.curet1999 import CURETDatabase
-
     db = CURETDatabase(path)
     data = db.folder / "abrdf.dat"
     base = data if data.is_file() else path
     return [Material(f"curet-{n:02d}", f"{base}#{n}", "curet") for n in sorted(db.values)]
+
+
+@dataclass
+class _Found:
+    """What the inputs hold so far: materials, notes, and the CURET folders already seen."""
+
+    mats: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+    curet: set = field(default_factory=set)
 
 
 def expand_inputs(inputs) -> tuple:
@@ -91,71 +110,91 @@ def expand_inputs(inputs) -> tuple:
     notes : list of str
         Skipped files and why.
     """
-    from ..errors import BRDFactorError
-    from ..registry import detect_format
-
-    mats, notes, seen_curet = [], [], set()
-
-    def add_file(p: Path, explicit: bool):
-        try:
-            fmt = detect_format(p)
-        except BRDFactorError as exc:
-            if explicit:
-                mats.append(Material(safe_key(p.stem), str(p), "unknown"))
-            else:
-                notes.append(f"skipped {p}: {exc}")
-            return
-        if fmt.name == "curet":
-            folder = (p if p.is_dir() else p.parent).resolve()
-            if folder in seen_curet:
-                return
-            seen_curet.add(folder)
-            try:
-                mats.extend(_curet_materials(p))
-            except BRDFactorError as exc:
-                if explicit:  # its tasks fail with the reader's message
-                    mats.append(Material("curet-" + safe_key(folder.name), str(p), "curet"))
-                else:
-                    notes.append(f"skipped {p}: {exc}")
-            return
-        if not explicit and fmt.name not in FOLDER_FORMATS:
-            notes.append(f"skipped {p}: format {fmt.name} is not one a folder is searched for "
-                         f"({', '.join(FOLDER_FORMATS)})")
-            return
-        mats.append(Material(safe_key(p.stem), str(p), fmt.name))
-
+    found = _Found()
     for item in inputs:
         text = os.fspath(item)
         p = Path(text)
         if p.is_dir():
-            try:
-                fmt = detect_format(p)
-            except BRDFactorError:
-                fmt = None
-            if fmt is not None:
-                add_file(p, True)
-                continue
-            files = sorted(q for q in p.rglob("*") if q.is_file() and not q.name.startswith("."))
-            before = len(mats)
-            for q in files:
-                if q.suffix.lower() in (".md", ".txt", ".json", ".csv") and q.name != "table.txt":
-                    notes.append(f"skipped {q}: documentation/metadata file")
-                    continue
-                add_file(q, False)
-            if len(mats) == before:
-                notes.append(f"{p}: no MERL / RGL / Neural-BRDF / CURET file found")
+            _add_folder(found, p)
         elif p.is_file():
-            add_file(p, True)
+            _add_file(found, p, True)
         else:
-            dataset = "curet" if "#" in text and "curet" in text.lower() else (
-                "measured" if "#" in text else "analytic")
-            mats.append(Material(safe_key(text.replace("/", "_")), text, dataset))
+            found.mats.append(_spec_material(text))
+    return _unique_keys(found.mats), found.notes
+
+
+def _add_folder(found: _Found, p: Path):
+    """A folder: itself when its format is detected (a CURET database), else every data
+    file inside (recursively, sorted; documentation files skipped with a note)."""
+    try:
+        fmt = detect_format(p)
+    except BRDFactorError:
+        fmt = None
+    if fmt is not None:
+        _add_file(found, p, True)
+        return
+    files = sorted(q for q in p.rglob("*") if q.is_file() and not q.name.startswith("."))
+    before = len(found.mats)
+    for q in files:
+        if q.suffix.lower() in (".md", ".txt", ".json", ".csv") and q.name != "table.txt":
+            found.notes.append(f"skipped {q}: documentation/metadata file")
+            continue
+        _add_file(found, q, False)
+    if len(found.mats) == before:
+        found.notes.append(f"{p}: no MERL / RGL / Neural-BRDF / CURET file found")
+
+
+def _add_file(found: _Found, p: Path, explicit: bool):
+    """One file (or CURET folder); *explicit* when named on the command line (then kept
+    even if unreadable: its tasks fail with the reader's message), else found in a folder."""
+    try:
+        fmt = detect_format(p)
+    except BRDFactorError as exc:
+        if explicit:
+            found.mats.append(Material(safe_key(p.stem), str(p), "unknown"))
+        else:
+            found.notes.append(f"skipped {p}: {exc}")
+        return
+    if fmt.name == "curet":
+        _add_curet(found, p, explicit)
+        return
+    if not explicit and fmt.name not in FOLDER_FORMATS:
+        found.notes.append(f"skipped {p}: format {fmt.name} is not one a folder is searched for "
+                           f"({', '.join(FOLDER_FORMATS)})")
+        return
+    found.mats.append(Material(safe_key(p.stem), str(p), fmt.name))
+
+
+def _add_curet(found: _Found, p: Path, explicit: bool):
+    """Every sample of the CURET database at *p* (once per database folder)."""
+    folder = (p if p.is_dir() else p.parent).resolve()
+    if folder in found.curet:
+        return
+    found.curet.add(folder)
+    try:
+        found.mats.extend(_curet_materials(p))
+    except BRDFactorError as exc:
+        if explicit:  # its tasks fail with the reader's message
+            found.mats.append(Material("curet-" + safe_key(folder.name), str(p), "curet"))
+        else:
+            found.notes.append(f"skipped {p}: {exc}")
+
+
+def _spec_material(text: str) -> Material:
+    """A source spec that is no file (``ggx:alpha=0.1``, ``PATH#MEMBER``)."""
+    dataset = "curet" if "#" in text and "curet" in text.lower() else (
+        "measured" if "#" in text else "analytic")
+    return Material(safe_key(text.replace("/", "_")), text, dataset)
+
+
+def _unique_keys(mats) -> list:
+    """*mats* with clashing keys made unique (``-2``, ``-3``, ... appended)."""
     out, keys = [], {}
     for m in mats:
         n = keys.get(m.key, 0) + 1
         keys[m.key] = n
         out.append(m if n == 1 else Material(f"{m.key}-{n}", m.spec, m.dataset))
-    return out, notes
+    return out
 
 
 # ----------------------------------------------------------------------------- one task
@@ -170,11 +209,7 @@ def is_done(outdir, material_key: str, method: str) -> bool:
 
 def _limit_threads():
     os.environ.update(_THREAD_ENV)
-    try:  # numpy's BLAS reads the variables at load; limit a loaded one too where possible
-        from threadpoolctl import threadpool_limits
-        threadpool_limits(1)
-    except ImportError:
-        pass
+    threadpool_limits(1)  # numpy's BLAS reads the variables at load; limit a loaded one too
 
 
 def run_task(material: dict, method: str, outdir: str, options: dict) -> dict:
@@ -183,9 +218,6 @@ def run_task(material: dict, method: str, outdir: str, options: dict) -> dict:
     Runs on a Dask worker (or in-process); never raises for a failing material:
     returns ``{"status": "ok" | "error" | "skipped", ...}``.
     """
-    from .._json import to_jsonable
-    from .evaluate import fit_and_evaluate
-
     if options.get("limit_threads", True):
         _limit_threads()
     mat = Material(**material)
@@ -201,15 +233,7 @@ def run_task(material: dict, method: str, outdir: str, options: dict) -> dict:
                                       image_size=options.get("image_size", 256), k=options.get("k", 5),
                                       samples=options.get("samples"))
         paths["dir"].mkdir(parents=True, exist_ok=True)
-        from ..factor.model import FactoredBRDF
-
-        if isinstance(model, FactoredBRDF):
-            from ..factor.io import save
-            model_path = paths["dir"] / f"{method}.bfac"
-            save(model, model_path)
-        else:
-            model_path = paths["dir"] / f"{method}.npz"
-            model.save(model_path)
+        model_path = _save_model(model, paths["dir"], method)
         rec = {**base, "status": "ok", **res, "model_file": model_path.name,
                "model_meta": model.meta, "task_time_s": time.perf_counter() - t0, "options": options}
         rec["method"] = method
@@ -223,6 +247,17 @@ def run_task(material: dict, method: str, outdir: str, options: dict) -> dict:
         paths["dir"].mkdir(parents=True, exist_ok=True)
         write_text_atomic(paths["error"], json.dumps(rec, indent=1) + "\n")
         return {k: rec[k] for k in (*base, "status", "error_type", "error", "task_time_s")}
+
+
+def _save_model(model, folder: Path, method: str) -> Path:
+    """Write the fitted *model*: a factor file (``.bfac``) or a separable model (``.npz``)."""
+    if isinstance(model, FactoredBRDF):
+        path = folder / f"{method}.bfac"
+        save_factors(model, path)
+    else:
+        path = folder / f"{method}.npz"
+        model.save(path)
+    return path
 
 
 # ----------------------------------------------------------------------------- the batch
@@ -244,29 +279,12 @@ class BatchReport:
         return asdict(self)
 
 
-def _client(workers: int, scheduler):
-    from .._optional import require
+@dataclass(frozen=True)
+class BatchOptions:
+    """How :func:`run_batch` runs (its keyword arguments).
 
-    require("distributed", "batch runs on Dask (pip install 'brdfactor[batch]')")
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        return Client(scheduler), None
-    cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                           dashboard_address=":0", env=dict(_THREAD_ENV))
-    return Client(cluster), cluster
-
-
-def run_batch(inputs, outdir, *, methods=("paper", "best"), workers: int = 2, scheduler: str | None = None,
-              images=("sphere",), validation: int = 100_000, image_size: int = 256, k: int = 5,
-              seed: int = 0, samples=None, progress: bool = True, log=print) -> BatchReport:
-    """Evaluate every method on every material of *inputs*; write OUTDIR (module doc).
-
-    Parameters
+    Attributes
     ----------
-    inputs : list of str / PathLike
-        Files, folders, CURET databases, source specs.
-    outdir : PathLike
     methods : str or sequence
         Method names (:data:`brdfactor.evaluation.methods.METHODS`).
     workers : int
@@ -277,81 +295,64 @@ def run_batch(inputs, outdir, *, methods=("paper", "best"), workers: int = 2, sc
         Passed to :func:`~brdfactor.evaluation.evaluate.fit_and_evaluate`.
     progress : bool
         A tqdm bar over the tasks.
+    """
+
+    methods: object = ("paper", "best")
+    workers: int = 2
+    scheduler: str | None = None
+    images: tuple = ("sphere",)
+    validation: int = 100_000
+    image_size: int = 256
+    k: int = 5
+    seed: int = 0
+    samples: int | None = None
+    progress: bool = True
+
+    def task_options(self) -> dict:
+        """The ``options`` of :func:`run_task` (also recorded in each result)."""
+        return {"seed": int(self.seed), "validation": int(self.validation), "images": list(self.images),
+                "image_size": int(self.image_size), "k": int(self.k), "samples": self.samples}
+
+
+def _client(workers: int, scheduler):
+    require("distributed", "batch runs on Dask (pip install 'brdfactor[batch]')")
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                           dashboard_address=":0", env=dict(_THREAD_ENV))
+    return Client(cluster), cluster
+
+
+def run_batch(inputs, outdir, options: BatchOptions | None = None, *, log=print, **kwargs) -> BatchReport:
+    """Evaluate every method on every material of *inputs*; write OUTDIR (module doc).
+
+    Parameters
+    ----------
+    inputs : list of str / PathLike
+        Files, folders, CURET databases, source specs.
+    outdir : PathLike
+    options : BatchOptions, optional
+        Methods, workers, evaluation settings; its fields may also be given as keyword
+        arguments (``methods=``, ``workers=``, ``scheduler=``, ``images=``,
+        ``validation=``, ``image_size=``, ``k=``, ``seed=``, ``samples=``,
+        ``progress=``), which override those of *options*.
     log : callable(str)
         Where notes and the summary line go.
     """
-    from .evaluate import IMAGES
-    from .methods import parse_methods
-
+    opts = replace(options, **kwargs) if options is not None else BatchOptions(**kwargs)
     t0 = time.perf_counter()
-    meths = [m.name for m in parse_methods(methods)]
-    for im in images:
-        if im not in IMAGES:
-            from ..errors import unknown_choice
-            raise unknown_choice("image", im, IMAGES)
-    if not inputs:
-        raise InputError("batch: no INPUTS given")
-    mats, notes = expand_inputs(inputs)
-    for n in notes:
-        log(f"note: {n}")
-    if not mats:
-        raise InputError("batch: the inputs hold no material (see the notes above)")
+    meths = _check(inputs, opts)
+    mats, notes = _materials(inputs, log)
     out = Path(outdir)
     (out / "results").mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "materials.json", json.dumps([asdict(m) for m in mats], indent=1) + "\n")
-    options = {"seed": int(seed), "validation": int(validation), "images": list(images),
-               "image_size": int(image_size), "k": int(k), "samples": samples}
-    todo, skipped = [], 0
-    for m in mats:
-        for meth in meths:
-            if is_done(out, m.key, meth):
-                skipped += 1
-            else:
-                todo.append((m, meth))
+    todo = [(m, meth) for m in mats for meth in meths if not is_done(out, m.key, meth)]
+    skipped = len(mats) * len(meths) - len(todo)
     log(f"batch: {len(mats)} materials × {len(meths)} methods = {len(mats) * len(meths)} tasks; "
         f"{skipped} already done, {len(todo)} to run")
-    bar = None
-    if progress and todo:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=len(todo), desc="batch", unit="task", dynamic_ncols=True)
-    results = []
-
-    def done(r):
-        results.append(r)
-        msg = f"failed: {r['material']} / {r['method']}: {r.get('error_type')}: {r.get('error')}"
-        if bar is not None:
-            bar.update(1)
-            if r["status"] == "error":
-                bar.write(msg)
-        elif r["status"] == "error":
-            log(msg)
-
-    if todo and int(workers) == 0 and not scheduler:
-        for m, meth in todo:
-            done(run_task(asdict(m), meth, str(out.resolve()), {**options, "limit_threads": False}))
-    elif todo:
-        from distributed import as_completed
-
-        client, cluster = _client(workers, scheduler)
-        try:
-            futs = [client.submit(run_task, asdict(m), meth, str(out.resolve()), options, pure=False,
-                                  key=f"brdfactor-{m.key}-{meth}-{time.time_ns()}") for m, meth in todo]
-            for fut in as_completed(futs):
-                try:
-                    done(fut.result())
-                except Exception as exc:  # a worker died: record it like a failed task
-                    i = futs.index(fut)
-                    m, meth = todo[i]
-                    rec = {"material": m.key, "spec": m.spec, "dataset": m.dataset, "method": meth,
-                           "status": "error", "error_type": type(exc).__name__, "error": str(exc)}
-                    write_text_atomic(task_paths(out, m.key, meth)["error"], json.dumps(rec, indent=1) + "\n")
-                    done(rec)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    if bar is not None:
-        bar.close()
+    results = _run_tasks(todo, out, opts, log)
     files = collect(out, mats, meths)
     failures = [r for r in results if r["status"] == "error"]
     rep = BatchReport(materials=len(mats), tasks=len(mats) * len(meths),
@@ -361,6 +362,73 @@ def run_batch(inputs, outdir, *, methods=("paper", "best"), workers: int = 2, sc
     log(f"batch: ran {rep.ran}, skipped {rep.skipped} (done before), failed {rep.failed}; "
         f"wrote {files['summary']}")
     return rep
+
+
+def _check(inputs, opts: BatchOptions) -> list:
+    """Validate the methods, image scenes and inputs; -> the method names."""
+    meths = [m.name for m in parse_methods(opts.methods)]
+    for im in opts.images:
+        if im not in IMAGES:
+            raise unknown_choice("image", im, IMAGES)
+    if not inputs:
+        raise InputError("batch: no INPUTS given")
+    return meths
+
+
+def _materials(inputs, log) -> tuple:
+    """The materials of *inputs* and the notes (logged); raises when there is none."""
+    mats, notes = expand_inputs(inputs)
+    for n in notes:
+        log(f"note: {n}")
+    if not mats:
+        raise InputError("batch: the inputs hold no material (see the notes above)")
+    return mats, notes
+
+
+def _run_tasks(todo: list, out: Path, opts: BatchOptions, log) -> list:
+    """Run the (material, method) tasks *todo*, in this process or on Dask, with a
+    progress bar; failures are reported as they come. -> the tasks' return values."""
+    results = []
+    with progress_bar(opts.progress and bool(todo), total=len(todo), desc="batch", unit="task",
+                      leave=True) as bar:
+        def done(r):
+            results.append(r)
+            bar.update(1)
+            if r["status"] == "error":
+                msg = f"failed: {r['material']} / {r['method']}: {r.get('error_type')}: {r.get('error')}"
+                (bar.write if bar else log)(msg)
+
+        if todo and int(opts.workers) == 0 and not opts.scheduler:
+            local = {**opts.task_options(), "limit_threads": False}
+            for m, meth in todo:
+                done(run_task(asdict(m), meth, str(out.resolve()), local))
+        elif todo:
+            _run_on_dask(todo, out, opts, done)
+    return results
+
+
+def _run_on_dask(todo: list, out: Path, opts: BatchOptions, done):
+    """Submit every task to a Dask cluster; hand each result to *done* as it completes
+    (a task whose worker died is recorded like a failed task)."""
+    from distributed import as_completed
+
+    client, cluster = _client(opts.workers, opts.scheduler)
+    try:
+        futs = [client.submit(run_task, asdict(m), meth, str(out.resolve()), opts.task_options(), pure=False,
+                              key=f"brdfactor-{m.key}-{meth}-{time.time_ns()}") for m, meth in todo]
+        for fut in as_completed(futs):
+            try:
+                done(fut.result())
+            except Exception as exc:  # a worker died: record it like a failed task
+                m, meth = todo[futs.index(fut)]
+                rec = {"material": m.key, "spec": m.spec, "dataset": m.dataset, "method": meth,
+                       "status": "error", "error_type": type(exc).__name__, "error": str(exc)}
+                write_text_atomic(task_paths(out, m.key, meth)["error"], json.dumps(rec, indent=1) + "\n")
+                done(rec)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 # ----------------------------------------------------------------------------- collect
@@ -407,9 +475,6 @@ def to_csv(records) -> str:
 
 def collect(outdir, materials=None, methods=None) -> dict:
     """Write OUTDIR/results.json, results.csv and summary.md from the task files."""
-    from .._json import to_jsonable
-    from .tables import summary_markdown
-
     out = Path(outdir)
     recs = load_records(out, materials, methods)
     slim = [{k: v for k, v in r.items() if k not in ("model_meta", "traceback")} for r in recs]

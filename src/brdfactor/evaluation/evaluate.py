@@ -46,8 +46,22 @@ import time
 
 import numpy as np
 
+from .._progress import progress_iter
 from ..base.source import BRDFSource, SampleSet
-from ..errors import InputError, unknown_choice
+from ..directions.sampling import sample_pairs
+from ..errors import InputError, MissingDependencyError, UnknownChoiceError, unknown_choice
+from ..factor.metrics import errors as error_metrics
+from ..formats._scattered_interp import ScatteredInterpolant
+from ..registry import open_source
+from ..render import gpu
+from ..render.gpu import GPUUnavailableError
+from ..render.meshes import get_mesh
+from ..render.metrics import compare
+from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
+from ..render.renderer import Renderer
+from ..render.scene import Camera, Light
+from ._scattered import is_scattered
+from .methods import get_method
 
 #: image scenes
 IMAGES = ("sphere", "venus")
@@ -64,17 +78,6 @@ METRICS = ("rel_rms", "log_rmse", "cos_rmse", "max_rel")
 _VAL_STREAM = 0xE7A1
 
 
-def is_scattered(source) -> bool:
-    """True for measured sources with few, scattered measurements (validated on them);
-    False for sources whose ``eval`` stands for a dense measurement (``sample_fit`` False, RGL)."""
-    from ..factor.fit import SCATTERED_MAX
-
-    if not getattr(source, "measured", False) or not getattr(source, "sample_fit", True):
-        return False
-    ss = source.samples()
-    return ss is not None and len(ss) < SCATTERED_MAX
-
-
 def stored_8bit(approx):
     """The ``quantize`` argument of *approx* stored at 8 bits (its ``storage_8bit``, else unorm8)."""
     return getattr(approx, "storage_8bit", 8)
@@ -87,16 +90,14 @@ def brdf_errors(approx, wi, wo, f, valid=None) -> dict:
     module docstring (``count`` the valid entries), ``log_rmse`` with the clamp;
     "8bit" with the textures as stored (:func:`stored_8bit`).
     """
-    from ..factor.metrics import errors
-
     f = np.asarray(f, dtype=np.float64)
     out = {}
     for key, q in (("float", None), ("8bit", stored_8bit(approx))):
         fh = approx.eval(wi, wo, check=False, quantize=q)
-        e = errors(fh, f, valid, wi, wo)
+        e = error_metrics(fh, f, valid, wi, wo)
         with np.errstate(invalid="ignore"):
             floor = np.where(np.isfinite(f) & (f > 0), LOG_FLOOR_REL * f, 0.0)
-        e["log_rmse"] = errors(np.maximum(np.nan_to_num(fh, nan=0.0), floor), f, valid)["log_rmse"]
+        e["log_rmse"] = error_metrics(np.maximum(np.nan_to_num(fh, nan=0.0), floor), f, valid)["log_rmse"]
         out[key] = e
     out["encoding"] = str(stored_8bit(approx))
     return out
@@ -116,8 +117,6 @@ class _Stored(BRDFSource):
 
 def scene(size: int):
     """``(camera, lights)`` of the image metrics at *size* × *size* pixels."""
-    from ..render.scene import Camera, Light
-
     az, el, dist, fov = np.radians(CAMERA[0]), np.radians(CAMERA[1]), CAMERA[2], CAMERA[3]
     eye = dist * np.array([np.cos(el) * np.sin(az), np.sin(el), np.cos(el) * np.cos(az)])
     cam = Camera(eye=eye, width=int(size), height=int(size), fov_y=fov)
@@ -138,8 +137,6 @@ def gbuffer(name: str, size: int):
         return _GBUFFERS[key]
     cam, _ = scene(size)
     if name == "sphere":
-        from ..render.reference import raytrace_sphere_gbuffer
-
         res = (raytrace_sphere_gbuffer(cam), "CPU ray-traced sphere")
     else:
         res = _venus_gbuffer(cam)
@@ -149,18 +146,15 @@ def gbuffer(name: str, size: int):
 
 def _venus_gbuffer(cam):
     try:
-        from ..render import gpu
-        from ..render.meshes import get_mesh
-
         gpu.ensure_runtime_dir()
         if not gpu.available():
             return None, "skipped: no WebGPU adapter"
-        from ..render.renderer import Renderer
-
         mesh = get_mesh("venus")
         gb = Renderer(texture_format="unorm8").gbuffer(mesh, cam)
         return gb, f"GPU G-buffer of {mesh.name} ({mesh.n_triangles:,} triangles, {gpu.adapter_summary()})"
-    except Exception as exc:  # optional scene: any failure is a note, not an error
+    # optional scene: a missing extra (wgpu, trimesh), no adapter, or no Venus mesh in the
+    # shared data (an unknown mesh name) is a note; anything else is a bug and raises
+    except (MissingDependencyError, GPUUnavailableError, UnknownChoiceError) as exc:
         return None, f"skipped: {type(exc).__name__}: {exc}"
 
 
@@ -171,9 +165,6 @@ def image_metrics(source, approx, images=("sphere",), size: int = 256, bits=None
     Returns ``{scene: {"psnr", "flip", "psnr_hdr", "rel_error_mean", ..., "note"}}``
     (masked figures: covered pixels only), or ``{scene: {"skipped": note}}``.
     """
-    from ..render.metrics import compare
-    from ..render.reference import shade_gbuffer
-
     out = {}
     cam, lights = scene(size)
     stored = _Stored(approx, stored_8bit(approx) if bits is None else bits)
@@ -238,9 +229,6 @@ def evaluate(source, approx, *, validation: int = 100_000, seed: int = 0, images
         (per scene) and flat ``psnr_<scene>``, ``flip_<scene>``; ``storage_bytes`` (8-bit),
         ``texels``, ``fit_time_s`` (``approx.meta``), ``image_time_s``.
     """
-    from ..directions.sampling import sample_pairs
-    from ..registry import open_source
-
     source = open_source(source)
     if is_scattered(source):
         ss = source.samples()
@@ -269,8 +257,6 @@ class TrainingSource(BRDFSource):
     measured = True
 
     def __init__(self, ss: SampleSet, like):
-        from ..formats._scattered_interp import ScatteredInterpolant
-
         self._ss = ss
         self.name = f"{getattr(like, 'name', 'samples')} (training folds)"
         self.isotropic = bool(getattr(like, "isotropic", False))
@@ -315,9 +301,6 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
         and ``cv_fit_time_s`` (all fold fits).
     model : the model fitted to all measurements
     """
-    from ..registry import open_source
-    from .methods import get_method
-
     source = open_source(source)
     method = get_method(method)
     ss = source.samples() if getattr(source, "measured", False) else None
@@ -327,10 +310,7 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
     rows_all = []
     t_cv = time.perf_counter()
     folds = fold_rows(len(ss), int(k), seed)
-    if progress:
-        from tqdm.auto import tqdm
-        folds = tqdm(folds, desc=f"{method.name} CV", leave=False)
-    for test in folds:
+    for test in progress_iter(folds, progress, desc=f"{method.name} CV"):
         train = np.setdiff1d(np.arange(len(ss)), test, assume_unique=True)
         model = method.fit(TrainingSource(subset(ss, train), source), seed=seed)
         preds["float"].append(model.eval(ss.wi[test], ss.wo[test], check=False))
@@ -361,9 +341,6 @@ def fit_and_evaluate(source, method, *, seed: int = 0, validation: int = 100_000
     Returns ``(result dict, fitted model)``; ``result["method"]`` is the method's name and
     ``result["protocol"]`` ``"cross-validated"`` or ``"validation pairs"``.
     """
-    from ..registry import open_source
-    from .methods import get_method
-
     source = open_source(source)
     method = get_method(method)
     if is_scattered(source):

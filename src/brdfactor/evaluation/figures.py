@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._io import atomic_path
 from .._optional import require
 
 #: incident angles of the slice panels (degrees)
@@ -36,8 +37,6 @@ def _plt():
 
 
 def _save(fig, path, dpi=100):
-    from .._io import atomic_path
-
     plt = _plt()
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")

@@ -43,7 +43,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from ..errors import unknown_choice
+from ..base.registry import Registry
+from ..baselines import get_baseline
+from ..errors import InputError
+from ..factor.fit import fit as fit_factors
+from ..registry import open_source
+from ._scattered import is_scattered
 
 #: texels per colour channel of every method (2 textures of 32×32)
 TEXEL_BUDGET = 2 * 32 * 32
@@ -140,10 +145,8 @@ class Method:
 
     def options_for(self, source) -> dict:
         """The fit options used for *source* (``options`` + ``scattered_options`` if it is scattered)."""
-        if self.scattered_options:
-            from .evaluate import is_scattered
-            if is_scattered(source):
-                return {**self.options, **self.scattered_options}
+        if self.scattered_options and is_scattered(source):
+            return {**self.options, **self.scattered_options}
         return dict(self.options)
 
     def fit(self, source, seed: int = 0, *, samples=None, progress: bool = False):
@@ -166,32 +169,33 @@ class Method:
         FactoredBRDF or SeparableBRDF
             With ``meta["method"]`` and ``meta["fit_time_s"]`` (wall seconds).
         """
-        from ..registry import open_source
-
         src = open_source(source)
         t0 = time.perf_counter()
         if self.family == "homomorphic":
-            from ..factor.fit import fit
-
-            opts = self.options_for(src)
-            variants = opts.pop("select", None)
-            n_sel = int(opts.pop("select_pairs", SELECT_PAIRS))
-            if not variants:
-                # validation=0: the evaluation does its own validation (evaluate.py)
-                model = fit(src, seed=seed, samples=samples, validation=0, progress=progress, **opts)
-            else:
-                model = _select(src, seed, samples, progress, opts, variants, n_sel)
+            model = self._fit_homomorphic(src, seed, samples, progress)
         else:
-            from ..baselines import get_baseline
-
-            opts = self.options_for(src)
-            base = get_baseline(opts.pop("baseline"))
-            if base.name == "lawrence2004-nmf":
-                opts.setdefault("seed", seed)
-            model = base.fit(src, texel_budget=TEXEL_BUDGET, **opts)
+            model = self._fit_separable(src, seed)
         model.meta["fit_time_s"] = time.perf_counter() - t0
         model.meta["method"] = self.name
         return model
+
+    def _fit_homomorphic(self, src, seed, samples, progress):
+        """A FactoredBRDF of *src*: one fit, or the best of the ``select`` variants."""
+        opts = self.options_for(src)
+        variants = opts.pop("select", None)
+        n_sel = int(opts.pop("select_pairs", SELECT_PAIRS))
+        if not variants:
+            # validation=0: the evaluation does its own validation (evaluate.py)
+            return fit_factors(src, seed=seed, samples=samples, validation=0, progress=progress, **opts)
+        return _select(src, seed, samples, progress, opts, variants, n_sel)
+
+    def _fit_separable(self, src, seed):
+        """A SeparableBRDF of *src* by the baseline named in ``options``, at :data:`TEXEL_BUDGET`."""
+        opts = self.options_for(src)
+        base = get_baseline(opts.pop("baseline"))
+        if base.seeded:
+            opts.setdefault("seed", seed)
+        return base.fit(src, texel_budget=TEXEL_BUDGET, **opts)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "description": self.description, "family": self.family,
@@ -201,11 +205,9 @@ class Method:
 
 def _select(src, seed, samples, progress, opts, variants, n_sel):
     """Fit every variant of *opts*; keep the one of least held-out error (see ``SELECT_PAIRS``)."""
-    from ..factor.fit import fit
-
     best, report = None, []
     for v in variants:
-        m = fit(src, seed=seed, samples=samples, validation=n_sel, progress=progress, **{**opts, **v})
+        m = fit_factors(src, seed=seed, samples=samples, validation=n_sel, progress=progress, **{**opts, **v})
         val = m.meta["errors"].get("validation") or {}
         e = val.get(SELECT_METRIC[0]) or val.get("float") or {}  # CV reports float only
         score = float(e.get(SELECT_METRIC[1], float("inf")))
@@ -231,7 +233,8 @@ def _separable(name, description, baseline, terms, param, reference) -> Method:
                   reference)
 
 
-METHODS = {m.name: m for m in (
+#: name -> :class:`Method`, every compared method
+METHODS = Registry("method", (
     Method("paper", f"homomorphic α·p(ωi)·q(h)·p(ωo), 32×32 parabolic, QMR, uniform weights, λ={PAPER_LAM}",
            "homomorphic", PAPER_OPTIONS, _MCCOOL),
     Method("paper-fast", "the paper's settings (λ=0.1, uniform, 32×32 parabolic pqp) with the direct "
@@ -260,18 +263,17 @@ METHODS = {m.name: m for m in (
     _separable("nmf-hd", f"{NMF_TERMS}-term NMF in the Gram–Schmidt half/difference frame (h, d) at equal "
                "storage (16×16): the strongest NMF here on dense data", "lawrence2004-nmf", NMF_TERMS,
                "halfdiff", _LAWRENCE),
-)}
+), key=lambda m: m.name, describe=lambda m: m.description)
 
-#: the methods of a default comparison
-DEFAULT_METHODS = ("paper", "best", "svd1", "svd-hd", "normalized", "nmf")
+#: the methods of a default comparison (a report's default is
+#: :data:`brdfactor.evaluation.report.REPORT_METHODS`)
+COMPARISON_METHODS = ("paper", "best", "svd1", "svd-hd", "normalized", "nmf")
 
 
 def get_method(name) -> Method:
     """A method by name (:data:`METHODS`); unknown names list the valid choices."""
     if isinstance(name, Method):
         return name
-    if name not in METHODS:
-        raise unknown_choice("method", name, METHODS)
     return METHODS[name]
 
 
@@ -289,6 +291,5 @@ def parse_methods(text) -> list:
         if m not in out:
             out.append(m)
     if not out:
-        from ..errors import InputError
         raise InputError("no method given (choose from: " + ", ".join(METHODS) + ")")
     return out

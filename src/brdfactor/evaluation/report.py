@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import html
 import json
 import os
 import platform
@@ -39,14 +40,29 @@ import re
 import shutil
 import tempfile
 import time
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+import brdfactor
+
+from .._io import write_text_atomic
+from .._progress import progress_bar
 from ..errors import BRDFactorError, InputError
+from ..factor.fit import fit
+from ..factor.model import FactoredBRDF
+from ..plot.factors import plot_factor_maps
+from ..registry import open_source
+from ..render.images import heatmap
+from ..render.metrics import flip, psnr
+from ..render.reference import shade_gbuffer
+from . import figures
+from .evaluate import _Stored, cross_validated_evaluate, evaluate, gbuffer, is_scattered, scene, stored_8bit
+from .methods import parse_methods
 
 #: the methods of a report when none are named
-DEFAULT_METHODS = ("paper", "svd1", "normalized")
+REPORT_METHODS = ("paper", "svd1", "normalized")
 #: λ sweep of the homomorphic fit
 LAMS = (0.001, 0.01, 0.1, 1.0, 10.0)
 #: resolution sweep of the homomorphic fit
@@ -63,37 +79,23 @@ COLUMNS = (("rel_rms", "rel RMS", "{:.4f}", "min"), ("log_rmse", "log RMSE", "{:
            ("fit_s", "fit time (s)", "{:.2f}", "min"))
 
 
-def _ev():
-    """The module :mod:`brdfactor.evaluation.evaluate` (the package re-exports a function
-    of the same name, which hides it from ``from . import evaluate``)."""
-    import importlib
-
-    return importlib.import_module(__package__ + ".evaluate")
-
-
 # -- fitting, metrics, renders ---------------------------------------------------------------------
 def fit_and_measure(source, method, *, seed, samples, validation, k=5):
     """Fit *method* and take its BRDF metrics (:mod:`.evaluate`: fresh validation pairs,
     or K-fold held-out measurements for a scattered source). -> ``(result, model)``."""
-    ev = _ev()
-    if ev.is_scattered(source):
-        return ev.cross_validated_evaluate(source, method, k=k, seed=seed, images=())
+    if is_scattered(source):
+        return cross_validated_evaluate(source, method, k=k, seed=seed, images=())
     t0 = time.perf_counter()
     model = method.fit(source, seed=seed,
                        samples=samples if method.family == "homomorphic" else None)
     model.meta.setdefault("fit_time_s", time.perf_counter() - t0)
-    return ev.evaluate(source, model, validation=validation, seed=seed, images=()), model
+    return evaluate(source, model, validation=validation, seed=seed, images=()), model
 
 
 def render_rows(gb, camera, lights, source, approxs: dict):
     """Shade the exact source and each approximation (as stored: its 8-bit storage, values
     clamped to ≥ 0) on one G-buffer, and compare them as :func:`.evaluate.image_metrics`
     does. -> ``(exact image, [(name, image, ꟻLIP heat map, {"psnr", "flip"})])``."""
-    from ..render.images import heatmap
-    from ..render.metrics import flip, psnr
-    from ..render.reference import shade_gbuffer
-    from .evaluate import _Stored, stored_8bit
-
     _, ex = shade_gbuffer(gb, camera, lights, source)
     rows = []
     for name, ap in approxs.items():
@@ -115,8 +117,6 @@ def _slug(text, used):
 
 
 def provenance(settings: dict) -> dict:
-    import brdfactor
-
     d = {"brdfactor": brdfactor.__version__,
          "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
          "machine": f"{platform.node()} — {platform.platform()}, {os.cpu_count()} CPUs",
@@ -128,15 +128,12 @@ def provenance(settings: dict) -> dict:
 def _sweep_error(source, seed, samples, validation, **kw) -> float:
     """Validation relative RMS of one homomorphic fit (8-bit textures on fresh pairs; for
     scattered data the fit's own K-fold held-out figure, float textures); NaN if it fails."""
-    from ..factor.fit import fit
-
-    ev = _ev()
     try:
-        if ev.is_scattered(source):  # the fit's own K-fold held-out error
+        if is_scattered(source):  # the fit's own K-fold held-out error
             fac = fit(source, layout="pqp", seed=seed, progress=False, validation=1, **kw)
             return float(fac.meta["errors"]["validation"]["float"]["rel_rms"])
         fac = fit(source, layout="pqp", samples=samples, seed=seed, validation=0, progress=False, **kw)
-        return float(ev.evaluate(source, fac, validation=validation, seed=seed, images=())["rel_rms"])
+        return float(evaluate(source, fac, validation=validation, seed=seed, images=())["rel_rms"])
     except BRDFactorError:
         return float("nan")
 
@@ -156,9 +153,70 @@ def sweeps(source, *, seed=0, samples=50_000, validation=20_000, lams=LAMS, reso
             "resolution_rel_rms": res_err}
 
 
-def build_report(sources, out, *, methods=None, size: int = 256, gpu: bool = True, seed: int = 0,
-                 samples: int = 50_000, validation: int = 20_000, lams=LAMS, resolutions=RESOLUTIONS,
-                 do_sweeps: bool = True, progress: bool = True) -> dict:
+@dataclass(frozen=True)
+class ReportOptions:
+    """What :func:`build_report` fits, measures and draws (its keyword arguments).
+
+    Attributes
+    ----------
+    methods : str or list, optional
+        Method names of :mod:`.methods` (default :data:`REPORT_METHODS`).
+    size : int
+        Side of the rendered images (pixels), 16..4096.
+    gpu : bool
+        Also render the Venus mesh when a GPU adapter exists.
+    seed : int
+        Seeds sampling, folds and validation.
+    samples : int or None
+        Random pairs of the homomorphic fits of analytic / dense sources (None: the
+        methods' own default, 200 000; the sweeps then use 50 000).
+    validation : int
+        Fresh validation pairs.
+    lams, resolutions : sequences
+        The sweeps of the homomorphic fit; ``do_sweeps=False`` skips them.
+    progress : bool
+        A progress bar over the steps (:data:`STEPS`) of every material.
+    """
+
+    methods: object = None
+    size: int = 256
+    gpu: bool = True
+    seed: int = 0
+    samples: int | None = 50_000
+    validation: int = 20_000
+    lams: tuple = LAMS
+    resolutions: tuple = RESOLUTIONS
+    do_sweeps: bool = True
+    progress: bool = True
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Everything settled before the first fit: options, methods, opened sources, scenes."""
+
+    options: ReportOptions
+    methods: list
+    sources: list  # (spec, BRDFSource)
+    size: int
+    camera: object
+    lights: list
+    scenes: list  # (scene name, G-buffer, note)
+    venus_note: str
+
+
+@dataclass
+class _Work:
+    """One material in progress: its source, slug, folder, fits and the record being built."""
+
+    src: object
+    slug: str
+    tmp: Path
+    mat: dict
+    approxs: dict = field(default_factory=dict)
+    results: dict = field(default_factory=dict)
+
+
+def build_report(sources, out, options: ReportOptions | None = None, **kwargs) -> dict:
     """Fit, evaluate and draw every material; write ``out/index.html`` (module doc).
 
     Parameters
@@ -167,19 +225,11 @@ def build_report(sources, out, *, methods=None, size: int = 256, gpu: bool = Tru
         Anything :func:`brdfactor.open_source` accepts.
     out : str or Path
         Output folder (created; an existing ``index.html`` and its images are replaced).
-    methods : str or list, optional
-        Method names of :mod:`.methods` (default :data:`DEFAULT_METHODS`).
-    size : int
-        Side of the rendered images (pixels).
-    gpu : bool
-        Also render the Venus mesh when a GPU adapter exists.
-    samples : int or None
-        Random pairs of the homomorphic fits of analytic / dense sources (None: the
-        methods' own default, 200 000; the sweeps then use 50 000).
-    validation : int
-        Fresh validation pairs.
-    lams, resolutions : sequences
-        The sweeps of the homomorphic fit; ``do_sweeps=False`` skips them.
+    options : ReportOptions, optional
+        Methods, image size, sweeps, ...; its fields may also be given as keyword
+        arguments (``methods=``, ``size=``, ``gpu=``, ``seed=``, ``samples=``,
+        ``validation=``, ``lams=``, ``resolutions=``, ``do_sweeps=``, ``progress=``),
+        which override those of *options*.
 
     Returns
     -------
@@ -187,136 +237,160 @@ def build_report(sources, out, *, methods=None, size: int = 256, gpu: bool = Tru
         ``index`` (path), ``materials`` (per material: metrics of each method, images),
         ``provenance``, ``total_s``.
     """
-    from ..plot.factors import plot_factor_maps
-    from ..registry import open_source
-    from . import figures
-    from .methods import parse_methods
-
-    ev = _ev()
+    opts = replace(options, **kwargs) if options is not None else ReportOptions(**kwargs)
     t_all = time.perf_counter()
+    out, plan = _plan(sources, out, opts)
+    prov = provenance(_settings(sources, plan))
+    materials = _build(plan, out, prov, t_all)
+    return {"index": out / "index.html", "materials": materials, "provenance": prov,
+            "total_s": time.perf_counter() - t_all}
+
+
+def _plan(sources, out, opts: ReportOptions):
+    """Check the arguments and open every source (a bad spec fails before anything is
+    written); set up the camera, lights and G-buffers. -> ``(out, _Plan)``."""
     if not sources:
         raise InputError("report: no source given")
-    if not 16 <= int(size) <= 4096:
-        raise InputError(f"report: image size must be within 16..4096, got {size}")
+    if not 16 <= int(opts.size) <= 4096:
+        raise InputError(f"report: image size must be within 16..4096, got {opts.size}")
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
-    srcs = [open_source(s) for s in sources]  # every spec checked before anything is written
-    meths = parse_methods(methods if methods else DEFAULT_METHODS)
-    size = int(size)
-    cam, lights = ev.scene(size)
-    scenes = [("sphere", *ev.gbuffer("sphere", size))]
+    srcs = [open_source(s) for s in sources]
+    meths = parse_methods(opts.methods if opts.methods else REPORT_METHODS)
+    size = int(opts.size)
+    cam, lights = scene(size)
+    scenes = [("sphere", *gbuffer("sphere", size))]
     venus_note = "not rendered (--no-gpu)"
-    if gpu:
-        gb, venus_note = ev.gbuffer("venus", size)
+    if opts.gpu:
+        gb, venus_note = gbuffer("venus", size)
         if gb is not None:
             scenes.append(("venus", gb, venus_note))
-    settings = {"sources": ", ".join(map(str, sources)), "methods": ", ".join(m.name for m in meths),
-                "image size": f"{size}×{size}", "seed": seed,
-                "fit samples (homomorphic)": "method default" if samples is None else f"{samples:,}",
-                "validation pairs": f"{validation:,}", "Venus": venus_note}
-    prov = provenance(settings)
+    return out, _Plan(opts, meths, list(zip(sources, srcs)), size, cam, lights, scenes, venus_note)
 
+
+def _settings(sources, plan: _Plan) -> dict:
+    """The report's settings, as the provenance table shows them."""
+    o = plan.options
+    return {"sources": ", ".join(map(str, sources)), "methods": ", ".join(m.name for m in plan.methods),
+            "image size": f"{plan.size}×{plan.size}", "seed": o.seed,
+            "fit samples (homomorphic)": "method default" if o.samples is None else f"{o.samples:,}",
+            "validation pairs": f"{o.validation:,}", "Venus": plan.venus_note}
+
+
+def _build(plan: _Plan, out: Path, prov: dict, t_all: float) -> list:
+    """Every material's figures and record, built in a temporary folder beside *out*,
+    then published (:func:`_publish`). -> the materials' records."""
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.report-", dir=out.parent))
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=len(srcs) * len(STEPS), desc="report", unit="step", dynamic_ncols=True)
     materials = []
     try:
-        (tmp / "img").mkdir()
-        used = set()
-        for spec, src in zip(sources, srcs):
-            slug = _slug(src.name, used)
-            mat = {"name": src.name, "spec": str(spec), "slug": slug, "methods": {}, "images": {},
-                   "isotropic": bool(getattr(src, "isotropic", True)), "notes": []}
-
-            def step(label, src=src):
-                if bar is not None:
-                    bar.set_postfix_str(f"{src.name}: {label}")
-
-            def done():
-                if bar is not None:
-                    bar.update(1)
-
-            step("fit")
-            approxs, results = {}, {}
-            for m in meths:
-                results[m.name], approxs[m.name] = fit_and_measure(src, m, seed=seed, samples=samples,
-                                                                   validation=validation)
-            done()
-
-            step("metrics")
-            for m in meths:
-                r = results[m.name]
-                mat["methods"][m.name] = {
-                    "description": m.description, "rel_rms": r.get("rel_rms"), "log_rmse": r.get("log_rmse"),
-                    "cos_rmse": r.get("cos_rmse"), "max_rel": r.get("max_rel"),
-                    "rel_rms_float": r.get("rel_rms_float"), "storage_bytes": r.get("storage_bytes"),
-                    "fit_s": r.get("fit_time_s")}
-            mat["validation"] = results[meths[0].name]["validation"].get("kind", "")
-            done()
-
-            step("factor maps")
-            from ..factor.model import FactoredBRDF
-            fac = next((a for a in approxs.values() if isinstance(a, FactoredBRDF)), None)
-            if fac is not None:
-                p = f"img/{slug}-factors.png"
-                fig = plot_factor_maps(fac, tmp / p, title=f"{src.name}: factor maps of "
-                                       f"'{fac.meta.get('method', 'homomorphic')}' (p′, q′ and α)")
-                figures._plt().close(fig)
-                mat["images"]["factors"] = p
-            else:
-                mat["notes"].append("no homomorphic method among those compared: no factor maps")
-            done()
-
-            step("slices")
-            p = f"img/{slug}-slices.png"
-            figures.plot_slices(src, approxs, tmp / p, title=f"{src.name}: exact vs approximations "
-                                "(luminance, plane of incidence)")
-            mat["images"]["slices"] = p
-            done()
-
-            step("sweeps")
-            if do_sweeps:
-                sw = sweeps(src, seed=seed, samples=samples or 50_000, validation=validation,
-                            lams=lams, resolutions=resolutions)
-                p = f"img/{slug}-sweeps.png"
-                figures.plot_sweeps(sw["lam"], sw["lam_rel_rms"], sw["resolution"], sw["resolution_rel_rms"],
-                                    tmp / p, lam_used=SWEEP_LAM,
-                                    title=f"{src.name}: homomorphic pqp fit (fast solver), validation rel RMS")
-                mat["images"]["sweeps"] = p
-                mat["sweeps"] = sw
-            done()
-
-            step("renders")
-            for scene_name, gb, note in scenes:
-                ex, rows = render_rows(gb, cam, lights, src, approxs)
-                for name, _im, _e, mm in rows:
-                    mat["methods"][name]["psnr" if scene_name == "sphere" else f"psnr_{scene_name}"] = mm["psnr"]
-                    mat["methods"][name]["flip" if scene_name == "sphere" else f"flip_{scene_name}"] = mm["flip"]
-                p = f"img/{slug}-{scene_name}.png"
-                figures.plot_renders(ex, rows, tmp / p, title=f"{src.name} — {note}",
-                                     label=figures.reference_label(src))
-                mat["images"][scene_name] = p
-            done()
-            materials.append(mat)
-
-        prov["report time"] = f"{time.perf_counter() - t_all:.1f} s"
-        from .._io import write_text_atomic
-
-        write_text_atomic(tmp / "report.json",
-                          json.dumps({"provenance": prov, "materials": materials}, indent=2, default=str) + "\n")
-        write_text_atomic(tmp / "index.html", render_html(prov, materials))
-        _publish(tmp, out)
+        with progress_bar(plan.options.progress, total=len(plan.sources) * len(STEPS), desc="report",
+                          unit="step", leave=True) as bar:
+            (tmp / "img").mkdir()
+            used = set()
+            for spec, src in plan.sources:
+                materials.append(_material(plan, _new_work(spec, src, _slug(src.name, used), tmp), bar))
+            prov["report time"] = f"{time.perf_counter() - t_all:.1f} s"
+            write_text_atomic(tmp / "report.json", json.dumps({"provenance": prov, "materials": materials},
+                                                              indent=2, default=str) + "\n")
+            write_text_atomic(tmp / "index.html", render_html(prov, materials))
+            _publish(tmp, out)
     finally:
-        if bar is not None:
-            bar.close()
         with contextlib.suppress(FileNotFoundError):
             shutil.rmtree(tmp)
-    return {"index": out / "index.html", "materials": materials, "provenance": prov,
-            "total_s": time.perf_counter() - t_all}
+    return materials
+
+
+def _new_work(spec, src, slug: str, tmp: Path) -> _Work:
+    """A material's empty record (the keys in the order of ``report.json``)."""
+    mat = {"name": src.name, "spec": str(spec), "slug": slug, "methods": {}, "images": {},
+           "isotropic": bool(getattr(src, "isotropic", True)), "notes": []}
+    return _Work(src, slug, tmp, mat)
+
+
+def _material(plan: _Plan, work: _Work, bar) -> dict:
+    """Run the steps (:data:`STEPS`) of one material, advancing *bar*; -> its record."""
+    for label, stage in _STAGES.items():
+        bar.set_postfix_str(f"{work.src.name}: {label}")
+        stage(plan, work)
+        bar.update(1)
+    return work.mat
+
+
+def _stage_fit(plan: _Plan, work: _Work):
+    """Fit every method and take its BRDF metrics."""
+    o = plan.options
+    for m in plan.methods:
+        work.results[m.name], work.approxs[m.name] = fit_and_measure(
+            work.src, m, seed=o.seed, samples=o.samples, validation=o.validation)
+
+
+def _stage_metrics(plan: _Plan, work: _Work):
+    """The table's figures of each method, and the validation set's name."""
+    for m in plan.methods:
+        r = work.results[m.name]
+        work.mat["methods"][m.name] = {
+            "description": m.description, "rel_rms": r.get("rel_rms"), "log_rmse": r.get("log_rmse"),
+            "cos_rmse": r.get("cos_rmse"), "max_rel": r.get("max_rel"),
+            "rel_rms_float": r.get("rel_rms_float"), "storage_bytes": r.get("storage_bytes"),
+            "fit_s": r.get("fit_time_s")}
+    work.mat["validation"] = work.results[plan.methods[0].name]["validation"].get("kind", "")
+
+
+def _stage_factor_maps(plan: _Plan, work: _Work):
+    """The factor maps of the first homomorphic fit (a note when there is none)."""
+    fac = next((a for a in work.approxs.values() if isinstance(a, FactoredBRDF)), None)
+    if fac is None:
+        work.mat["notes"].append("no homomorphic method among those compared: no factor maps")
+        return
+    p = f"img/{work.slug}-factors.png"
+    fig = plot_factor_maps(fac, work.tmp / p, title=f"{work.src.name}: factor maps of "
+                           f"'{fac.meta.get('method', 'homomorphic')}' (p′, q′ and α)")
+    figures._plt().close(fig)
+    work.mat["images"]["factors"] = p
+
+
+def _stage_slices(plan: _Plan, work: _Work):
+    """BRDF slices, exact vs each approximation."""
+    p = f"img/{work.slug}-slices.png"
+    figures.plot_slices(work.src, work.approxs, work.tmp / p, title=f"{work.src.name}: exact vs "
+                        "approximations (luminance, plane of incidence)")
+    work.mat["images"]["slices"] = p
+
+
+def _stage_sweeps(plan: _Plan, work: _Work):
+    """Error of the homomorphic fit against λ and resolution (unless ``do_sweeps`` is off)."""
+    o = plan.options
+    if not o.do_sweeps:
+        return
+    sw = sweeps(work.src, seed=o.seed, samples=o.samples or 50_000, validation=o.validation,
+                lams=o.lams, resolutions=o.resolutions)
+    p = f"img/{work.slug}-sweeps.png"
+    figures.plot_sweeps(sw["lam"], sw["lam_rel_rms"], sw["resolution"], sw["resolution_rel_rms"],
+                        work.tmp / p, lam_used=SWEEP_LAM,
+                        title=f"{work.src.name}: homomorphic pqp fit (fast solver), validation rel RMS")
+    work.mat["images"]["sweeps"] = p
+    work.mat["sweeps"] = sw
+
+
+def _stage_renders(plan: _Plan, work: _Work):
+    """Exact | approximation | ꟻLIP renders of every scene, and their PSNR and ꟻLIP."""
+    for scene_name, gb, note in plan.scenes:
+        ex, rows = render_rows(gb, plan.camera, plan.lights, work.src, work.approxs)
+        suffix = "" if scene_name == "sphere" else f"_{scene_name}"
+        for name, _im, _e, mm in rows:
+            work.mat["methods"][name]["psnr" + suffix] = mm["psnr"]
+            work.mat["methods"][name]["flip" + suffix] = mm["flip"]
+        p = f"img/{work.slug}-{scene_name}.png"
+        figures.plot_renders(ex, rows, work.tmp / p, title=f"{work.src.name} — {note}",
+                             label=figures.reference_label(work.src))
+        work.mat["images"][scene_name] = p
+
+
+#: the steps of one material, in order (their labels are :data:`STEPS`)
+_STAGES = {"fit": _stage_fit, "metrics": _stage_metrics, "factor maps": _stage_factor_maps,
+           "slices": _stage_slices, "sweeps": _stage_sweeps, "renders": _stage_renders}
 
 
 def _publish(tmp: Path, out: Path):
@@ -371,8 +445,6 @@ HOW_TO_READ = (
 
 
 def _esc(x) -> str:
-    import html
-
     return html.escape(str(x), quote=True)
 
 

@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._progress import progress_iter
+from ..directions.rusinkiewicz import from_rusinkiewicz
+from ..directions.sampling import merl_grid
 from ..errors import InputError
 
 #: MERL table resolution (theta_h, theta_d, phi_d)
@@ -85,9 +88,6 @@ class TabulatedMaterial:
 def rusinkiewicz_grid(shape=MERL_SHAPE):
     """(wi, wo) at the bin centres of a table of ``shape`` (θh, θd, φd), φh = 0,
     in table index order; for ``MERL_SHAPE`` this is ``merl_grid()``."""
-    from ..directions.rusinkiewicz import from_rusinkiewicz
-    from ..directions.sampling import merl_grid
-
     if tuple(shape) == MERL_SHAPE:
         wi, wo = merl_grid()[:2]
         return wi, wo
@@ -105,13 +105,11 @@ def tabulate(source, shape=MERL_SHAPE, *, chunk: int = 200_000) -> TabulatedMate
     Directions of the grid below the horizon (θd + θh > π/2 can put ωo there) give 0,
     by the horizon rule of :meth:`BRDFSource.eval`.
     """
-    from tqdm import tqdm
-
     wi, wo = rusinkiewicz_grid(shape)
     f = np.empty((wi.shape[0], 3))
     steps = range(0, wi.shape[0], chunk)
-    for a in tqdm(steps, desc=f"tabulating {getattr(source, 'name', 'brdf')}", unit="chunk",
-                  disable=len(steps) < 4, leave=False):
+    for a in progress_iter(steps, len(steps) >= 4, desc=f"tabulating {getattr(source, 'name', 'brdf')}",
+                           unit="chunk"):
         wa, wb = wi[a:a + chunk], wo[a:a + chunk]
         wa = wa / np.linalg.norm(wa, axis=1, keepdims=True)
         wb = wb / np.linalg.norm(wb, axis=1, keepdims=True)

@@ -30,8 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._progress import progress_iter
 from ..errors import InputError
+from ..factor.model import FactoredBRDF
 from . import scene as _scene
+from .meshes.frames import procedural_tangents
 from .scene import Camera, GBuffer
 
 #: pixels shaded per chunk (bounds the temporary memory of a BRDF evaluation)
@@ -71,8 +74,6 @@ def shade_points(position, normal, tangent, eye, lights, source, *, quantize=Non
         Passed to ``FactoredBRDF.eval`` (textures as a texture of that format holds
         them); ignored for other sources.
     """
-    from ..factor.model import FactoredBRDF
-
     p = np.asarray(position, dtype=np.float64)
     t, b, n = local_frame(normal, tangent)
     v = _unit(np.asarray(eye, dtype=np.float64)[None, :] - p)
@@ -138,10 +139,7 @@ def shade_gbuffer(gbuffer: GBuffer, camera: Camera, lights, source, exposure: fl
     T = np.asarray(gbuffer.tangent).reshape(-1, 3)
     out = np.zeros((H * W, 3))
     starts = range(0, idx.size, max(int(chunk), 1))
-    if progress:
-        from tqdm import tqdm
-        starts = tqdm(starts, desc="CPU shading", unit="chunk")
-    for s in starts:
+    for s in progress_iter(starts, progress, desc="CPU shading", unit="chunk", leave=True):
         k = idx[s:s + chunk]
         out[k] = shade_points(P[k], N[k], T[k], camera.eye, lights, source, quantize=quantize)
     hdr = out.reshape(H, W, 3)
@@ -173,8 +171,6 @@ def raytrace_sphere_gbuffer(camera: Camera, center=(0.0, 0.0, 0.0), radius: floa
     :func:`brdfactor.render.meshes.sphere` has it), with the +x axis within 8.1° of
     the poles (the procedural field of :mod:`brdfactor.render.meshes.frames`).
     """
-    from .meshes.frames import procedural_tangents
-
     c = np.asarray(center, dtype=np.float64)
     e = np.asarray(camera.eye, dtype=np.float64)
     d = camera_rays(camera).reshape(-1, 3)
