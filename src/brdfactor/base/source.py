@@ -240,3 +240,12 @@ def eval_chunked(source, wi: np.ndarray, wo: np.ndarray, progress: bool = False,
             out[s:s + EVAL_CHUNK] = source.eval(wi[s:s + EVAL_CHUNK], wo[s:s + EVAL_CHUNK], check=False)
             bar.update(min(EVAL_CHUNK, n - s))
     return out
+
+
+def require_source(obj, where: str = "this function") -> "BRDFSource":
+    """*obj* itself if it is a :class:`BRDFSource`; otherwise an :class:`InputError`
+    saying to resolve specs at the edge (with :func:`brdfactor.open_source`)."""
+    if isinstance(obj, BRDFSource):
+        return obj
+    raise InputError(f"{where} needs a BRDFSource, got {type(obj).__name__} {obj!r}; "
+                     "open a spec with brdfactor.open_source(spec)")

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..errors import InputError
-from ..evaluation.batch import BatchOptions, run_batch
+from ..evaluation.batch import run_batch
 from ..evaluation.methods import METHODS, TEXEL_BUDGET
 
 

@@ -53,7 +53,7 @@ from ..errors import BRDFactorError, InputError, unknown_choice
 from ..factor.io import save as save_factors
 from ..factor.model import FactoredBRDF
 from ..formats.curet1999 import CURETDatabase
-from ..registry import detect_format
+from ..registry import detect_format, open_source
 from .evaluate import IMAGES, fit_and_evaluate
 from .methods import parse_methods
 from .tables import summary_markdown
@@ -227,7 +227,7 @@ def run_task(material: dict, method: str, outdir: str, options: dict) -> dict:
         return {**base, "status": "skipped"}
     t0 = time.perf_counter()
     try:
-        res, model = fit_and_evaluate(mat.spec, method, seed=options.get("seed", 0),
+        res, model = fit_and_evaluate(open_source(mat.spec), method, seed=options.get("seed", 0),
                                       validation=options.get("validation", 100_000),
                                       images=tuple(options.get("images", ("sphere",))),
                                       image_size=options.get("image_size", 256), k=options.get("k", 5),

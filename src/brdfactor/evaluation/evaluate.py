@@ -47,12 +47,12 @@ import time
 import numpy as np
 
 from .._progress import progress_iter
-from ..base.source import BRDFSource, SampleSet
+from ..base.source import BRDFSource, SampleSet, require_source
 from ..directions.sampling import sample_pairs
 from ..errors import InputError, MissingDependencyError, UnknownChoiceError, unknown_choice
+from ..factor.cv import kfold_rows
 from ..factor.metrics import errors as error_metrics
 from ..formats._scattered_interp import ScatteredInterpolant
-from ..registry import open_source
 from ..render import gpu
 from ..render.gpu import GPUUnavailableError
 from ..render.meshes import get_mesh
@@ -229,7 +229,7 @@ def evaluate(source, approx, *, validation: int = 100_000, seed: int = 0, images
         (per scene) and flat ``psnr_<scene>``, ``flip_<scene>``; ``storage_bytes`` (8-bit),
         ``texels``, ``fit_time_s`` (``approx.meta``), ``image_time_s``.
     """
-    source = open_source(source)
+    source = require_source(source, "evaluate")
     if is_scattered(source):
         ss = source.samples()
         val = brdf_errors(approx, ss.wi, ss.wo, ss.f, ss.valid)
@@ -276,12 +276,14 @@ def subset(ss: SampleSet, rows) -> SampleSet:
                      None if ss.weight is None else ss.weight[rows], dict(ss.meta))
 
 
+#: seed stream of the evaluation's folds (not the fit's: a method's inner CV differs)
+EVALUATION_FOLDS = 0xF01D
+
+
 def fold_rows(n: int, k: int, seed: int = 0) -> list:
-    """Held-out rows of each of *k* folds of *n* measurements (seeded shuffle)."""
-    if k < 2 or n < k:
-        raise InputError(f"cross-validation needs 2 <= K <= {n} folds, got K={k}")
-    perm = np.random.default_rng([int(seed), 0xF01D]).permutation(n)
-    return [np.sort(perm[i::k]) for i in range(k)]
+    """Held-out rows of each of *k* folds of *n* measurements
+    (:func:`brdfactor.factor.cv.kfold_rows` with the evaluation's stream)."""
+    return kfold_rows(np.arange(int(n)), int(k), seed, EVALUATION_FOLDS)
 
 
 def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, images=("sphere",),
@@ -301,7 +303,7 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
         and ``cv_fit_time_s`` (all fold fits).
     model : the model fitted to all measurements
     """
-    source = open_source(source)
+    source = require_source(source, "cross_validated_evaluate")
     method = get_method(method)
     ss = source.samples() if getattr(source, "measured", False) else None
     if ss is None:
@@ -341,7 +343,7 @@ def fit_and_evaluate(source, method, *, seed: int = 0, validation: int = 100_000
     Returns ``(result dict, fitted model)``; ``result["method"]`` is the method's name and
     ``result["protocol"]`` ``"cross-validated"`` or ``"validation pairs"``.
     """
-    source = open_source(source)
+    source = require_source(source, "fit_and_evaluate")
     method = get_method(method)
     if is_scattered(source):
         res, model = cross_validated_evaluate(source, method, k=k, seed=seed, images=images,

@@ -47,7 +47,7 @@ from ..base.registry import Registry
 from ..baselines import get_baseline
 from ..errors import InputError
 from ..factor.fit import fit as fit_factors
-from ..registry import open_source
+from ..base.source import require_source
 from ._scattered import is_scattered
 
 #: texels per colour channel of every method (2 textures of 32×32)
@@ -169,7 +169,7 @@ class Method:
         FactoredBRDF or SeparableBRDF
             With ``meta["method"]`` and ``meta["fit_time_s"]`` (wall seconds).
         """
-        src = open_source(source)
+        src = require_source(source, f"method {self.name}")
         t0 = time.perf_counter()
         if self.family == "homomorphic":
             model = self._fit_homomorphic(src, seed, samples, progress)

@@ -25,20 +25,44 @@ from .system import normal_equations, observed_unknowns
 LAM_GRID = tuple(float(v) for v in np.logspace(-4, 3, 15))
 
 
-def folds(data, k: int, seed=0) -> list:
-    """Held-out row indices of each of *k* folds (split by sample group)."""
-    groups = data.group if data.group is not None else np.arange(len(data))
+#: seed stream of the folds of a fit's own cross-validation (λ selection, held-out errors)
+FIT_FOLDS = 0xC5
+
+
+def kfold_rows(groups, k: int, seed=0, stream: int = FIT_FOLDS) -> list:
+    """Held-out row indices of each of *k* folds: the distinct *groups* (rows that are
+    copies of one measurement share a group and stay together) are shuffled with
+    ``(seed, stream)`` and dealt to the folds in turn, so fold sizes differ by at most one
+    group. The one K-fold splitter of brdfactor (the fit's cross-validation and the
+    evaluation's held-out protocol, each with its own stream).
+
+    Parameters
+    ----------
+    groups : (N,) int array
+        Group of each row (``np.arange(N)`` for independent rows).
+    k : int >= 2
+    seed, stream : int
+
+    Returns
+    -------
+    list of k sorted (n_i,) int arrays, a partition of ``range(N)``.
+    """
+    groups = np.asarray(groups)
     ug = np.unique(groups)
     if k < 2:
         raise FitError(f"cross-validation needs K >= 2 folds, got {k}")
     if ug.size < k:
         raise FitError(f"cross-validation with K={k} folds needs at least {k} samples, got {ug.size}")
-    rng = np.random.default_rng([int(seed), 0xC5])
-    perm = rng.permutation(ug)
+    perm = np.random.default_rng([int(seed), int(stream)]).permutation(ug)
     fold_of_group = np.empty(ug.size, dtype=np.int64)
     fold_of_group[np.searchsorted(ug, perm)] = np.arange(ug.size) % k
     f = fold_of_group[np.searchsorted(ug, groups)]
     return [np.flatnonzero(f == i) for i in range(k)]
+
+
+def folds(data, k: int, seed=0) -> list:
+    """Held-out rows of each of *k* folds of a fit's samples (split by sample group)."""
+    return kfold_rows(data.group if data.group is not None else np.arange(len(data)), k, seed)
 
 
 def cross_validate(problem, data, lams, k: int, seed, build, progress=None) -> dict:

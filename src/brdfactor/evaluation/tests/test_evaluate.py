@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from brdfactor import open_source
 from brdfactor.errors import SpecError
 from brdfactor.evaluation import evaluate, get_method, parse_methods
 from brdfactor.evaluation.evaluate import (_Stored, brdf_errors, image_metrics, cross_validated_evaluate, fold_rows,
@@ -26,7 +27,7 @@ def test_registry_names_and_errors():
 @pytest.mark.parametrize("name", ["svd1", "svd-hd", "svd-k", "svd-k-hd", "normalized", "normalized-hd", "nmf",
                                   "nmf-vh", "nmf-hd"])
 def test_baselines_fit_at_equal_storage(name):
-    model = get_method(name).fit("blinn-phong:n=20", seed=0)
+    model = get_method(name).fit(open_source("blinn-phong:n=20"), seed=0)
     assert model.texel_count <= TEXEL_BUDGET and model.texel_count >= 0.95 * TEXEL_BUDGET
     # 8-bit storage: 3 bytes a texel plus at most 12 bytes of scales per texture
     assert abs(model.storage_bytes(8) - 3 * TEXEL_BUDGET) <= 12 * 8
@@ -35,9 +36,9 @@ def test_baselines_fit_at_equal_storage(name):
 
 def test_evaluate_analytic_finite_and_self_exact():
     m = get_method("paper")
-    fac = m.fit("ggx-aniso", seed=0, samples=8000)
+    fac = m.fit(open_source("ggx-aniso"), seed=0, samples=8000)
     assert fac.texel_count == TEXEL_BUDGET
-    r = evaluate("ggx-aniso", fac, validation=4000, image_size=32)
+    r = evaluate(open_source("ggx-aniso"), fac, validation=4000, image_size=32)
     for k in ("rel_rms", "log_rmse", "cos_rmse", "max_rel", "rel_rms_float", "psnr_sphere", "flip_sphere"):
         assert math.isfinite(r[k]), k
     assert r["validation"]["8bit"]["count"] > 0.99 * 3 * 4000  # GGX is > 0 above the horizon
@@ -71,7 +72,7 @@ def test_log_rmse_clamps_nonpositive_predictions():
 def test_best_vs_paper_on_anisotropic_ggx():
     """`best` should beat `paper` on a simple anisotropic analytic BRDF (measured, not forced:
     see the report; this pins what the study found at a small sample count)."""
-    src = "ggx-aniso:alpha_x=0.15,alpha_y=0.45"
+    src = open_source("ggx-aniso:alpha_x=0.15,alpha_y=0.45")
     res = {}
     for name in ("paper", "best"):
         fac = get_method(name).fit(src, seed=1, samples=15000)
@@ -115,8 +116,8 @@ def test_paper_fast_is_paper():
     """`paper-fast` solves the paper's system directly: the same model as QMR."""
     from brdfactor.testing import TOL
 
-    a = get_method("paper").fit("blinn-phong:n=40", seed=0, samples=5000)
-    b = get_method("paper-fast").fit("blinn-phong:n=40", seed=0, samples=5000)
+    a = get_method("paper").fit(open_source("blinn-phong:n=40"), seed=0, samples=5000)
+    b = get_method("paper-fast").fit(open_source("blinn-phong:n=40"), seed=0, samples=5000)
     wi = np.array([[0.3, 0.1, np.sqrt(1 - 0.1)], [0.0, 0.0, 1.0]])
     wo = np.array([[-0.2, 0.4, np.sqrt(1 - 0.2)], [0.6, 0.0, 0.8]])
     assert a.meta["solver"] == "qmr" and b.meta["solver"] == "fast"
@@ -131,8 +132,19 @@ def test_best_options_dense_vs_scattered():
     assert dense["interpolation"] == "log" and "refine" not in dense
     # layout x map x lambda variants, all within the texel budget
     assert len(dense["select"]) == 12 and {v["layout"] for v in dense["select"]} == {"pqp", "hd"}
-    assert best.fit("blinn-phong:n=20", seed=0, samples=4000).storage_8bit == "log8"
+    assert best.fit(open_source("blinn-phong:n=20"), seed=0, samples=4000).storage_8bit == "log8"
     curet = brdfactor.open_source(f"{shared_path('curet', 'abrdf.dat')}#3")
     sc = best.options_for(curet)
     assert sc["lam"] == "auto" and sc["select"] is None and min(sc["lam_grid"]) > 1
     assert sc["interpolation"] == "log" and sc["layout"] == "hd"
+
+
+def test_specs_are_resolved_at_the_edge():
+    """Below the API and the CLI, the evaluation takes BRDFSources: a spec is refused with
+    a message that says how to open it (no silent second resolution path)."""
+    from brdfactor.errors import InputError
+
+    with pytest.raises(InputError, match="open_source"):
+        get_method("paper-fast").fit("lambert", seed=0)
+    with pytest.raises(InputError, match="open_source"):
+        evaluate("lambert", open_source("lambert"), validation=10, images=())

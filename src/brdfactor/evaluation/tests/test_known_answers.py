@@ -10,7 +10,6 @@ import pytest
 from brdfactor.base.source import BRDFSource
 from brdfactor.evaluation.evaluate import TrainingSource, cross_validated_evaluate, evaluate, fold_rows, subset
 from brdfactor.evaluation.methods import Method
-from brdfactor.factor.fit import fit
 from brdfactor.factor.tests import _independent as ref
 from brdfactor.factor.tests._fitdata import Blinn
 from brdfactor.testing import TOL

@@ -85,3 +85,21 @@ def test_validation_error_is_against_fresh_evaluations_of_the_source():
     exact = ref.ExpLinear(ref.EXACT_TERMS["pqr"])
     fe = fit(exact, layout="pqr", resolution=8, samples=20_000, lam=1e-8, progress=False, validation=5000)
     assert fe.meta["errors"]["validation"]["float"]["rel_rms"] <= TOL["planted_fit"]
+
+
+def test_one_kfold_splitter_partitions_and_keeps_groups_together():
+    """kfold_rows: a partition of the rows, groups never split, fold sizes within one
+    group, the same folds for the same seed (and the evaluation's fold_rows is it)."""
+    from brdfactor.evaluation.evaluate import EVALUATION_FOLDS, fold_rows
+    from brdfactor.factor.cv import kfold_rows
+
+    groups = np.repeat(np.arange(50), 3)  # 3 rotated copies of each of 50 measurements
+    folds = kfold_rows(groups, 4, seed=2)
+    assert np.array_equal(np.sort(np.concatenate(folds)), np.arange(150))
+    for f in folds:
+        assert set(groups[f]).isdisjoint(set(np.setdiff1d(groups, groups[f])))
+    assert max(map(len, folds)) - min(map(len, folds)) <= 3
+    assert all(np.array_equal(a, b) for a, b in zip(folds, kfold_rows(groups, 4, seed=2)))
+    n = 205
+    perm = np.random.default_rng([3, EVALUATION_FOLDS]).permutation(n)  # the 0.2 splitter, by hand
+    assert all(np.array_equal(a, np.sort(perm[i::5])) for i, a in enumerate(fold_rows(n, 5, seed=3)))

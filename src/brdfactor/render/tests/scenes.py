@@ -3,7 +3,6 @@ G-buffer (with ``BRDFSource.eval`` and ``scene.tonemap``), planted materials, PS
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from brdfactor.render.mesh import Mesh
 from brdfactor.render.scene import Camera, Light, tonemap
