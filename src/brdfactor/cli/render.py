@@ -27,7 +27,7 @@ from ..factor.model import FactoredBRDF
 from ..registry import open_source
 from ..render import gpu
 from ..render.images import heatmap, write_hdr, write_png
-from ..render.meshes import get_mesh
+from ..render.meshes import BUILTIN, get_mesh
 from ..render.metrics import compare, flip
 from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
 from ..render.renderer import Renderer
@@ -71,7 +71,7 @@ def register(sub):
                    help="factor file, BRDF file, PATH#MEMBER, or MODEL:param=value,...")
     p.add_argument("-o", "--out", required=True, metavar="OUT.png", help="output PNG")
     p.add_argument("--mesh", default="sphere",
-                   help="mesh file (.obj/.ply/.glb/...), built-in (sphere, torus, teapot, knot; "
+                   help=f"mesh file (.obj/.ply/.glb/...), built-in ({', '.join(BUILTIN.choices)}; "
                         "e.g. sphere:res=128), a shared mesh name (venus, stanford-bunny, ...); "
                         "append @N to refine to N triangles (default: sphere)")
     p.add_argument("--size", default="1280x1024", metavar="WxH", help="image size (default 1280x1024)")

@@ -37,7 +37,7 @@ from ..factor.model import FactoredBRDF
 from ..registry import open_source
 from ..render.gpu import ensure_runtime_dir, get_device
 from ..render.materials import tabulate
-from ..render.meshes import get_mesh
+from ..render.meshes import BUILTIN, get_mesh
 from ..render.renderer import Renderer
 from ..render.scene import Camera, Light
 from ..render.shaders import source as shader_source
@@ -52,7 +52,8 @@ def register(sub):
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", metavar="FILE",
                    help="factor files (.bfac) or any BRDF source (tabulated first)")
-    p.add_argument("--mesh", default="sphere", help="mesh spec (default sphere; e.g. teapot, venus, bunny.obj)")
+    p.add_argument("--mesh", default="sphere", help=f"mesh spec: a file, a built-in ({', '.join(BUILTIN.choices)}) "
+                                                     "or a shared mesh (venus, ...); default sphere")
     p.add_argument("--size", default="960x720", metavar="WxH", help="window size (default 960x720)")
     p.add_argument("--texture-format", choices=["log8", "unorm8", "float16"], default=None,
                    help="factor texture format (default: each model's own 8-bit storage)")
