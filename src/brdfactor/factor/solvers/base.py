@@ -23,7 +23,7 @@ result's :attr:`SolveResult.observed` says which unknowns the data reach
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -71,6 +71,13 @@ class SolveResult:
                 "info": to_jsonable(self.info)}
 
 
+class SolveFunction(Protocol):
+    """The signature every solver's ``solve`` has (the contract of the module docstring)."""
+
+    def __call__(self, problem, data, make_reg, *, tol: float = 1e-10,
+                 progress=None) -> tuple[np.ndarray, SolveResult]: ...
+
+
 def _per_channel(problem, data) -> int:
     return 3
 
@@ -84,14 +91,15 @@ class Solver:
     name : str
     description : str
         One line for help texts.
-    solve : callable(problem, data, make_reg, *, tol, progress) -> (X, SolveResult)
+    solve : SolveFunction
+        ``(problem, data, make_reg, *, tol, progress) -> (X, SolveResult)``.
     progress_total : callable(problem, data) -> int
         Units of work that ``solve`` reports to its progress bar.
     """
 
     name: str
     description: str
-    solve: Callable
+    solve: SolveFunction
     progress_total: Callable = _per_channel
 
 

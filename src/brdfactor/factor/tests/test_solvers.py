@@ -9,7 +9,7 @@ from brdfactor.factor.fit import fit
 from brdfactor.factor.smoothness import Regulariser
 from brdfactor.factor.solvers import SOLVERS, SolveResult, get_solver
 from brdfactor.factor.solvers import fast, qmr
-from brdfactor.factor.system import Problem, Samples, normal_equations, rows_matrix, taps
+from brdfactor.factor.system import Problem, Samples, normal_equations, observed_unknowns, rows_matrix, taps
 from brdfactor.testing import TOL
 
 from ._fitdata import Blinn, planted, rel_rms
@@ -134,3 +134,31 @@ def test_numpy_fallback_of_the_compiled_scatter(monkeypatch):
     for ch in range(3):
         np.testing.assert_allclose(fast.gram(ch), slow.gram(ch), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(fast.r, slow.r, rtol=1e-12, atol=1e-12)
+
+
+
+class _Counter:
+    n = 0
+
+    def update(self, k=1):
+        self.n += k
+
+
+@pytest.mark.parametrize("mask", [False, True])
+def test_every_registered_solver_keeps_the_contract(mask):
+    """Each registered Solver advances its progress bar exactly to progress_total and
+    reports the unknowns the data reach — the same set for every solver, the one
+    definition of system.observed_unknowns (here some texels lie beyond the data)."""
+    prob = Problem.make("pqp", "parabolic", 8)
+    data = _data(n=3000, mask=mask)
+    keep = data.wi[:, 2] > 0.3  # no light near the horizon: rim texels of p see little data
+    data = data.subset(np.flatnonzero(keep))
+    expect = observed_unknowns(normal_equations(prob, data))
+    assert not expect.all()
+    for name in SOLVERS:
+        solver = SOLVERS[name]
+        bar = _Counter()
+        _, res = solver.solve(prob, data, _reg(0.1, data), tol=1e-10, progress=bar)
+        assert bar.n == solver.progress_total(prob, data), name
+        assert res.observed is not None and np.array_equal(res.observed, expect), name
+        assert solver.description
