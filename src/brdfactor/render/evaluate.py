@@ -12,7 +12,7 @@ import numpy as np
 
 from .._optional import require
 from ..base.source import check_directions
-from .gpu import get_device
+from .gpu import get_device, run_pair_kernel
 from .renderer import upload_texture_2d
 from .shaders import shader_encoding, standalone_wgsl
 
@@ -54,10 +54,9 @@ def gpu_eval(brdf, wi, wo, *, texture_format: str | None = None, code: str | Non
     -------
     f : (N, 3) float64 (computed in float32)
     """
-    wgpu = require("wgpu", "GPU evaluation")
+    require("wgpu", "GPU evaluation")  # a clear message when the render extra is missing
     texture_format = brdf.check_format(texture_format or brdf.storage_8bit)
     wi, wo = check_directions(wi, wo)
-    n = wi.shape[0]
     d = device or get_device()
     if spirv is not None:
         module, entry = d.create_shader_module(code=bytes(spirv)), "main"
@@ -72,21 +71,4 @@ def gpu_eval(brdf, wi, wo, *, texture_format: str | None = None, code: str | Non
     g0 = d.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[
         {"binding": 0, "resource": sampler}] + [
         {"binding": 1 + k, "resource": t.create_view()} for k, t in enumerate(textures)])
-    dirs = np.zeros((n, 2, 4), np.float32)
-    dirs[:, 0, :3], dirs[:, 1, :3] = wi, wo
-    B = wgpu.BufferUsage
-    inp = d.create_buffer_with_data(data=dirs, usage=B.STORAGE)
-    out = d.create_buffer(size=max(n, 1) * 16, usage=B.STORAGE | B.COPY_SRC)
-    g1 = d.create_bind_group(layout=pipe.get_bind_group_layout(1), entries=[
-        {"binding": 0, "resource": {"buffer": inp, "offset": 0, "size": inp.size}},
-        {"binding": 1, "resource": {"buffer": out, "offset": 0, "size": out.size}}])
-    enc = d.create_command_encoder()
-    cp = enc.begin_compute_pass()
-    cp.set_pipeline(pipe)
-    cp.set_bind_group(0, g0)
-    cp.set_bind_group(1, g1)
-    cp.dispatch_workgroups((n + 63) // 64)
-    cp.end()
-    d.queue.submit([enc.finish()])
-    res = np.frombuffer(d.queue.read_buffer(out), np.float32).reshape(-1, 4)[:n, :3]
-    return res.astype(np.float64)
+    return run_pair_kernel(d, pipe, wi, wo, io_group=1, groups={0: g0})[:, 0, :3]

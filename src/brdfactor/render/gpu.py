@@ -10,6 +10,8 @@ from __future__ import annotations
 import os
 import tempfile
 
+import numpy as np
+
 from .._optional import require
 from ..errors import BRDFactorError
 
@@ -89,3 +91,38 @@ def available() -> bool:
         return True
     except Exception:
         return False
+
+
+def run_pair_kernel(device, pipeline, wi, wo, *, io_group: int = 0, outputs: int = 1, groups=None,
+                    workgroup: int = 64):
+    """Run a compute kernel over direction pairs and read its results back.
+
+    The kernel reads the pairs at binding 0 of bind group *io_group* (an array of
+    ``vec4``: l, v interleaved, xyz used) and writes *outputs* ``vec4`` per pair to
+    binding 1 of that group; *groups* maps other bind-group indices to bind groups
+    (textures, samplers). One invocation per pair, *workgroup* per workgroup.
+
+    Returns
+    -------
+    (N, outputs, 4) float64 array (computed in float32)
+    """
+    wgpu = require("wgpu", "GPU compute")
+    n = wi.shape[0]
+    dirs = np.zeros((n, 2, 4), np.float32)
+    dirs[:, 0, :3], dirs[:, 1, :3] = wi, wo
+    usage = wgpu.BufferUsage
+    inp = device.create_buffer_with_data(data=dirs, usage=usage.STORAGE)
+    out = device.create_buffer(size=max(n, 1) * outputs * 16, usage=usage.STORAGE | usage.COPY_SRC)
+    io = device.create_bind_group(layout=pipeline.get_bind_group_layout(io_group), entries=[
+        {"binding": 0, "resource": {"buffer": inp, "offset": 0, "size": inp.size}},
+        {"binding": 1, "resource": {"buffer": out, "offset": 0, "size": out.size}}])
+    enc = device.create_command_encoder()
+    cp = enc.begin_compute_pass()
+    cp.set_pipeline(pipeline)
+    for index, group in sorted({**(groups or {}), io_group: io}.items()):
+        cp.set_bind_group(index, group)
+    cp.dispatch_workgroups((n + workgroup - 1) // workgroup)
+    cp.end()
+    device.queue.submit([enc.finish()])
+    res = np.frombuffer(device.queue.read_buffer(out), np.float32).reshape(-1, outputs, 4)[:n]
+    return res.astype(np.float64)

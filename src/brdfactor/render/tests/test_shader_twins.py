@@ -32,6 +32,7 @@ from brdfactor.factor.layout import PROJECTIONS
 from brdfactor.factor.maps import MAPS, HemisphereMap, get_map
 from brdfactor.factor.maps.base import SHADER_SIGNATURES, MissingShaderTwinError
 from brdfactor.render import glsl, shaders
+from brdfactor.render.gpu import run_pair_kernel
 from brdfactor.render.renderer import Renderer
 from brdfactor.render.shaders import PROJECTION_EXPR, SHADER_LANGS, projection_lines, shader_header
 from brdfactor.testing import TOL
@@ -109,30 +110,14 @@ def map_exprs(name: str) -> list:
 def run_kernel(lang: str, maps, exprs, wi, wo, tmp_path) -> np.ndarray:
     """Evaluate *exprs* (see :func:`kernel`) at the pairs (wi, wo): ``(N, K, 4)``."""
     d = gpu_or_skip()
-    wgpu = require("wgpu", "the shader twin tests")
+    require("wgpu", "the shader twin tests")
     code = kernel(lang, maps, exprs)
     if lang == "wgsl":
         module, entry = d.create_shader_module(code=code), "twin_main"
     else:
         module, entry = d.create_shader_module(code=compile_glsl(code, tmp_path)), "main"
     pipe = d.create_compute_pipeline(layout="auto", compute={"module": module, "entry_point": entry})
-    n, k = wi.shape[0], len(exprs)
-    dirs = np.zeros((n, 2, 4), np.float32)
-    dirs[:, 0, :3], dirs[:, 1, :3] = wi, wo
-    B = wgpu.BufferUsage
-    inp = d.create_buffer_with_data(data=dirs, usage=B.STORAGE)
-    out = d.create_buffer(size=n * k * 16, usage=B.STORAGE | B.COPY_SRC)
-    group = d.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[
-        {"binding": 0, "resource": {"buffer": inp, "offset": 0, "size": inp.size}},
-        {"binding": 1, "resource": {"buffer": out, "offset": 0, "size": out.size}}])
-    enc = d.create_command_encoder()
-    cp = enc.begin_compute_pass()
-    cp.set_pipeline(pipe)
-    cp.set_bind_group(0, group)
-    cp.dispatch_workgroups((n + 63) // 64)
-    cp.end()
-    d.queue.submit([enc.finish()])
-    return np.frombuffer(d.queue.read_buffer(out), np.float32).reshape(n, k, 4).astype(np.float64)
+    return run_pair_kernel(d, pipe, wi, wo, outputs=len(exprs))
 
 
 def twin_pairs(n: int = 400, seed: int = 21):
