@@ -149,6 +149,10 @@ class BRDFSource(abc.ABC):
         :meth:`samples` lists (RGL: 8192 sensor positions crowded at the specular
         peak, while the VNDF-warped tables define the BRDF everywhere). Fits then
         sample ``eval`` at random pairs and evaluations validate on fresh pairs.
+    interpolates : bool
+        True when :meth:`eval` away from the measurements is only an interpolant of
+        scattered ones (CURET, ``.npz``/CSV sample sets): fits then validate on
+        held-out measurements, never on ``eval`` at fresh pairs.
     """
 
     name: str = "brdf"
@@ -156,6 +160,7 @@ class BRDFSource(abc.ABC):
     reciprocal: bool = True
     measured: bool = False
     sample_fit: bool = True
+    interpolates: bool = False
 
     def eval(self, wi, wo, *, check: bool = True) -> np.ndarray:
         """Evaluate the BRDF.

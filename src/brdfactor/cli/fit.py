@@ -93,10 +93,40 @@ def summary(fac) -> str:
     return "\n".join(lines)
 
 
+#: validation errors above which the summary suggests the options that usually help
+POOR_FIT = {"rel_rms": 0.3, "log_rmse": 0.3}
+
+
+def advice(fac) -> str | None:
+    """A hint when the fit's validation error is poor: which options usually lower it."""
+    val = (fac.report.errors.get("validation") or {}).get("8bit") or \
+        (fac.report.errors.get("validation") or {}).get("float")
+    if not val or not any(val.get(k, 0) > v for k, v in POOR_FIT.items()):
+        return None
+    r, tips = fac.report, []
+    if r.lam_requested != "auto":
+        tips.append("--lam auto (λ by cross-validation)")
+    if r.layout == "pqp" and r.origin != "random pairs":
+        tips.append("--layout hd (half/difference: often better on isotropic measured data)")
+    if max(max(hw) for hw in r.resolutions) < 64:
+        tips.append("--resolution 64")
+    if r.interpolation == "linear":
+        tips.append("--interpolation log")
+    what = ", ".join(f"{k.replace('_', ' ')} {val[k]:.3g}" for k in POOR_FIT if k in val)
+    return (f"note: the validation error is high ({what})" +
+            (f"; options that often help: {'; '.join(tips)}" if tips else ""))
+
+
 def run(args) -> int:
     config = config_from_args(args)
     fac = fit(args.source, config, progress=not args.no_progress)
     path = save(fac, args.output)
     print(summary(fac))
+    hint = advice(fac)
+    if hint:
+        print(hint)
+    note = fac.report.solve.get("info", {}).get("memory_fallback")
+    if note:
+        print(f"note: {note}")
     print(f"wrote {path}")
     return 0

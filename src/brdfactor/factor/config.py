@@ -25,6 +25,7 @@ from ..errors import FitError, InputError, unknown_choice
 from .layout import Layout
 from .layouts import LAYOUTS
 from .maps import MAPS, HemisphereMap, get_map
+from .memory import parse_bytes
 from .model import INTERPOLATIONS
 from .solvers import SOLVERS, Solver
 
@@ -34,8 +35,9 @@ DEFAULT_SAMPLES = 200_000
 WEIGHTS = ("uniform", "solid-angle", "cosine")
 #: treatment of zero, negative and NaN values (:mod:`brdfactor.factor.data`)
 INVALID = ("mask", "floor")
-#: largest texture side a fit accepts (a 4096² map is 16.8M unknowns: far beyond a dense solve)
-MAX_RESOLUTION = 4096
+#: largest texture side a fit accepts (a 1024² map is 1M unknowns: far beyond a dense solve,
+#: and 30× the resolution of the 2001 paper's maps)
+MAX_RESOLUTION = 1024
 
 
 def _opt(help_text: str, *, metavar: str | None = None, choices=None, parse=str, cli: bool = True) -> dict:
@@ -67,6 +69,11 @@ def parse_lam(text: str):
     if not v >= 0:
         raise InputError(f"--lam must be >= 0, got {text!r}")
     return v
+
+
+def parse_memory(text: str) -> int:
+    """``"8G"``, ``"512M"`` -> bytes (:func:`brdfactor.factor.memory.parse_bytes`)."""
+    return parse_bytes(text)
 
 
 def parse_int(text: str) -> int:
@@ -132,6 +139,8 @@ class FitConfig:
         λ candidates of ``lam="auto"`` (None: :data:`brdfactor.factor.cv.LAM_GRID`).
     refine : int >= 0
         Gauss–Newton steps on the linear-interpolation product (needs ``"linear"``).
+    max_memory : int or None
+        Bytes the fit may use (None: 3/4 of the memory available); see :mod:`.memory`.
     interpolation : {None, "log", "linear"}
         Lookup interpolation of the model; None: ``"linear"`` with ``refine``, else ``"log"``.
     """
@@ -163,6 +172,10 @@ class FitConfig:
     refine: int = field(default=0, metadata=_opt(
         "with --interpolation linear: Gauss-Newton steps fitting the product of linear lookups instead "
         "of the log-linear surrogate (2 is usually enough)", metavar="K", parse=parse_int))
+    max_memory: int | None = field(default=None, metadata=_opt(
+        "most memory the fit may use, e.g. 8G or 512M (default: 3/4 of the memory available); a dense "
+        "solve that would exceed it falls back to the iterative qmr solver, or the fit is refused",
+        metavar="BYTES", parse=parse_memory))
     interpolation: str | None = field(default=None, metadata=_opt(
         "lookup interpolation of the model: log (default; geometric, exactly the model the linear system "
         "solves, stored as log8 textures) or linear (the 2001 paper's filtering of texel values, stored as "
@@ -204,6 +217,8 @@ class FitConfig:
             raise FitError(f"cross-validation needs K >= 2 folds, got {self.cv}")
         if not (np.isscalar(self.tol) and float(self.tol) > 0):
             raise InputError(f"tol must be a number > 0, got {self.tol!r}")
+        if self.max_memory is not None and not (_integral(self.max_memory) and self.max_memory > 0):
+            raise InputError(f"max_memory must be a positive number of bytes, got {self.max_memory!r}")
         if self.lam_grid is not None and not (len(self.lam_grid) and all(float(v) >= 0 for v in self.lam_grid)):
             raise InputError(f"lam_grid must be a non-empty list of numbers >= 0, got {self.lam_grid!r}")
 

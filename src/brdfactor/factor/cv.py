@@ -47,22 +47,68 @@ def kfold_rows(groups, k: int, seed=0, stream: int = FIT_FOLDS) -> list:
     -------
     list of k sorted (n_i,) int arrays, a partition of ``range(N)``.
     """
-    groups = np.asarray(groups)
-    ug = np.unique(groups)
+    ug, inv = group_index(groups)
     if k < 2:
         raise FitError(f"cross-validation needs K >= 2 folds, got {k}")
     if ug.size < k:
         raise FitError(f"cross-validation with K={k} folds needs at least {k} samples, got {ug.size}")
-    perm = np.random.default_rng([int(seed), int(stream)]).permutation(ug)
+    # the shuffle of the distinct groups, as positions in ug (rng.permutation(ug) == ug[order])
+    order = np.random.default_rng([int(seed), int(stream)]).permutation(ug.size)
     fold_of_group = np.empty(ug.size, dtype=np.int64)
-    fold_of_group[np.searchsorted(ug, perm)] = np.arange(ug.size) % k
-    f = fold_of_group[np.searchsorted(ug, groups)]
+    fold_of_group[order] = np.arange(ug.size) % k
+    f = fold_of_group[inv]
     return [np.flatnonzero(f == i) for i in range(k)]
+
+
+def group_index(groups):
+    """``(distinct groups (sorted), index of each row's group)``; O(N) when the groups
+    are already increasing (independent rows, no rotated copies)."""
+    groups = np.asarray(groups)
+    if groups.size and np.all(groups[1:] > groups[:-1]):
+        return groups, np.arange(groups.size)
+    return np.unique(groups, return_inverse=True)
 
 
 def folds(data, k: int, seed=0) -> list:
     """Held-out rows of each of *k* folds of a fit's samples (split by sample group)."""
     return kfold_rows(data.group if data.group is not None else np.arange(len(data)), k, seed)
+
+
+def _fit_without(problem, data, test, lams, build):
+    """The models (one per λ in *lams*) fitted to the rows of *data* not in *test*: one
+    accumulation of the normal equations, one Cholesky per λ."""
+    train = np.setdiff1d(np.arange(len(data)), test, assume_unique=True)
+    tr = data.subset(train)
+    if not np.all(tr.weight_total > 0):
+        raise FitError("a cross-validation fold has no valid training sample in some channel")
+    ne = normal_equations(problem, tr)
+    observed = observed_unknowns(ne)
+    for lam in lams:
+        X, _ = solve_normal(ne, Regulariser(problem, lam, float(np.mean(tr.weight_total))))
+        yield build(problem, X, observed)
+
+
+def holdout_errors(problem, data, lam: float, n_holdout: int, seed, build) -> dict:
+    """Errors on about *n_holdout* held-out measurements of a model refitted without them.
+
+    The validation of large measured sample sets whose ``eval`` is only an interpolant
+    (``source.interpolates``): one fold of :func:`kfold_rows` (groups kept together),
+    K = ⌈groups / n_holdout⌉, predicted by the model fitted to the other rows — a
+    measurement is never compared with an interpolant of its neighbours. Returns
+    ``{"float": metrics, "8bit": metrics, "kind": str}``.
+    """
+    groups = data.group if data.group is not None else np.arange(len(data))
+    n_groups = int(group_index(groups)[0].size)
+    k = max(2, -(-n_groups // max(1, int(n_holdout))))
+    test = kfold_rows(groups, k, seed)[0]
+    fac = next(_fit_without(problem, data, test, [lam], build))
+    te = data.subset(test)
+    f_ref, valid = np.where(te.c > 0, np.exp(te.b), np.nan), te.c > 0
+    return {"float": errors(fac.eval(te.wi, te.wo, check=False), f_ref, valid, te.wi, te.wo),
+            "8bit": errors(fac.eval(te.wi, te.wo, check=False, quantize=fac.storage_8bit), f_ref, valid,
+                           te.wi, te.wo),
+            "kind": f"{group_index(groups[test])[0].size} held-out measurements (1 of {k} folds, model refitted "
+                    "without them)"}
 
 
 def cross_validate(problem, data, lams, k: int, seed, build, progress=None) -> dict:
@@ -82,17 +128,8 @@ def cross_validate(problem, data, lams, k: int, seed, build, progress=None) -> d
     preds = [[] for _ in lams]
     refs, valids, wis, wos = [], [], [], []
     for test in folds(data, k, seed):
-        train = np.setdiff1d(np.arange(len(data)), test, assume_unique=True)
-        tr = data.subset(train)
-        if not np.all(tr.weight_total > 0):
-            raise FitError("a cross-validation fold has no valid training sample in some channel")
-        ne = normal_equations(problem, tr)
-        observed = observed_unknowns(ne)
         te = data.subset(test)
-        for li, lam in enumerate(lams):
-            reg = Regulariser(problem, lam, float(np.mean(tr.weight_total)))
-            X, _ = solve_normal(ne, reg)
-            fac = build(problem, X, observed)
+        for li, fac in enumerate(_fit_without(problem, data, test, lams, build)):
             preds[li].append(fac.eval(te.wi, te.wo, check=False))
             if progress is not None:
                 progress.update(1)

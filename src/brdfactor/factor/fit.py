@@ -19,7 +19,10 @@ Errors (``report.errors``, :mod:`brdfactor.factor.metrics`, float and 8-bit)
 ``validation``: on ``validation`` fresh random pairs evaluated from the source for
 analytic and dense sources; scattered measurements (fewer than
 :data:`~brdfactor.base.source.SCATTERED_MAX`) are validated on held-out samples instead (K-fold, K = ``cv``
-or 5: each value predicted by the model fitted without its fold).
+or 5: each value predicted by the model fitted without its fold); larger sample sets whose
+``eval`` is only an interpolant (``source.interpolates``, or a bare :class:`SampleSet`) on
+about ``validation`` held-out measurements of a model refitted without them
+(:func:`brdfactor.factor.cv.holdout_errors`) — never on the interpolant.
 
 Optional Gauss–Newton refinement (``refine=k``, :mod:`brdfactor.factor.refine`) then
 fits the renderer's product of bilinear lookups instead of the log-linear
@@ -40,8 +43,9 @@ from ..base.source import BRDFSource, SampleSet, eval_chunked
 from .._progress import progress_bar
 from ..directions.sampling import sample_pairs
 from ..errors import FitError, InputError
+from . import memory
 from .config import DEFAULT_SAMPLES, INVALID, WEIGHTS, FitConfig
-from .cv import LAM_GRID, cross_validate, select_lambda
+from .cv import LAM_GRID, cross_validate, holdout_errors, select_lambda
 from .data import FLOOR_REL, ROTATE_ROWS, FitData, SampleSource, prepare
 from .metrics import errors as error_metrics
 from .metrics import evaluate as evaluate_metrics
@@ -154,8 +158,10 @@ def score(fac, src, problem, data: FitData, config: FitConfig, lam: float, build
     if data.scattered and (validation or cv):
         rep = cross_validate(problem, data.samples, [lam], int(cv or 5), config.seed, build)
         err["validation"] = {"float": rep["errors"][0], "kind": f"{rep['k']}-fold held-out samples"}
-    elif validation and isinstance(src, SampleSource):
-        err["validation"] = None  # a bare sample set cannot be evaluated elsewhere
+    elif validation and data.origin != "random pairs" and (isinstance(src, SampleSource) or src.interpolates):
+        # eval away from the measurements is only an interpolant (or nothing): validate on
+        # held-out measurements, with the model refitted without them
+        err["validation"] = holdout_errors(problem, data.samples, lam, int(validation), config.seed, build)
     elif validation:
         vwi, vwo = sample_pairs(int(validation), "uniform", np.random.default_rng([int(config.seed), 4]))
         vf = eval_chunked(src, vwi, vwo, progress, "validation")
@@ -166,6 +172,20 @@ def score(fac, src, problem, data: FitData, config: FitConfig, lam: float, build
         cv_report = dict(cv_report or {})
         cv_report["at_lam"] = rep["errors"][0]
     return err, cv_report
+
+
+def expected_rows(src, samples, config: FitConfig) -> int:
+    """Rows the fit will have (before any is gathered): the given or listed measurements
+    (with their rotated copies), or the random pairs to draw — for :func:`memory.plan`."""
+    if isinstance(samples, SampleSet):
+        n, measured = len(samples), True
+    elif config.samples is None and src.measured and src.sample_fit and src.samples() is not None:
+        n, measured = len(src.samples()), True
+    else:
+        return int(config.samples or DEFAULT_SAMPLES)
+    if measured and config.rotate and src.isotropic and n:
+        n *= int(min(64, max(1, -(-ROTATE_ROWS // n))))
+    return n
 
 
 def _source(source, samples):
@@ -243,6 +263,9 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     src = _source(source, samples)
     config = _config(config, overrides, samples)
     problem = Problem.make(config.layout, config.map, config.resolution)
+    solver, memory_note = memory.plan(problem, expected_rows(src, samples, config), config)
+    if solver != config.solver:
+        config = config.replace(solver=solver)
     build = _Builder(f"{src.name} ({problem.layout.name})", config.model_interpolation)
     times = {}
     t0 = time.perf_counter()
@@ -256,6 +279,8 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     times["solve_s"] = time.perf_counter() - t0 - (refine_s or 0.0)
     if refine_s is not None:
         times["refine_s"] = refine_s
+    if memory_note:
+        result.info["memory_fallback"] = memory_note
     fac = build(problem, X, result.observed)
     t0 = time.perf_counter()
     err, cv_report = score(fac, src, problem, data, config, lam, build, cv_report, progress)

@@ -68,7 +68,7 @@ def levels(problem, min_size: int = 4):
     return out
 
 
-def _solve_level(problem, data, reg, X0, tol, maxiter):
+def _solve_level(problem, data, reg, X0, tol, maxiter, progress=None):
     idx, w = taps(problem, data.wi, data.wo)
     A = rows_matrix(idx, w, problem.n_unknowns)
     del idx, w
@@ -88,8 +88,15 @@ def _solve_level(problem, data, reg, X0, tol, maxiter):
         op = sla.LinearOperator((n, n), matvec=mv, rmatvec=mv, dtype=np.float64)
         rhs = At @ (c * data.b[:, ch])
         count = [0]
-        x, flag = sla.qmr(op, rhs, x0=X0[:, ch], rtol=tol, maxiter=maxiter,
-                          callback=lambda xk: count.__setitem__(0, count[0] + 1))
+
+        def tick(xk, ch=ch):
+            count[0] += 1
+            if progress is not None and count[0] % 25 == 0:  # long solves show that they move
+                progress.set_postfix_str(f"channel {'RGB'[ch]}, iteration {count[0]}")
+
+        x, flag = sla.qmr(op, rhs, x0=X0[:, ch], rtol=tol, maxiter=maxiter, callback=tick)
+        if progress is not None:
+            progress.update(1)
         nb = max(np.linalg.norm(rhs), 1e-300)
         r = np.linalg.norm(mv(x) - rhs) / nb
         X[:, ch] = x
@@ -111,16 +118,14 @@ def solve(problem, data, make_reg, *, tol: float = 1e-10, x0=None, progress=None
         if prev is not None:
             X = upsample(prev, p, X)
         t1 = time.perf_counter()
-        X, its, res, conv = _solve_level(p, data, make_reg(p), X, tol, maxiter)
+        X, its, res, conv = _solve_level(p, data, make_reg(p), X, tol, maxiter, progress)
         info["levels"].append({"sizes": [list(s) for s in p.sizes], "iterations": its,
                                "residual": res, "time_s": time.perf_counter() - t1})
         prev = p
-        if progress is not None:
-            progress.update(1)
     observed = observed_unknowns(rows_matrix(*taps(problem, data.wi, data.wo), problem.n_unknowns), data.c)
     result = SolveResult(NAME, its, res, conv, time.perf_counter() - t0, info, observed)
     return X, result
 
 
 SOLVERS = (Solver(NAME, "QMR on the normal equations, averaging guess, coarse to fine (the 2001 paper's)",
-                  solve, lambda problem, data: len(levels(problem))),)
+                  solve, lambda problem, data: 3 * len(levels(problem))),)

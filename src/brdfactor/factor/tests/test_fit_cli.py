@@ -56,3 +56,16 @@ def test_cli_fit_help_lists_every_registered_choice(capsys):
         assert name in text
     for f, _ in cli_options():
         assert "--" + f.name.replace("_", "-") in text
+
+
+def test_cli_fit_says_when_the_fit_is_poor_and_what_helps(tmp_path, capsys):
+    """A poor validation error is pointed out with the options that usually help; a good
+    fit prints no such note."""
+    out = tmp_path / "s.bfac"
+    assert main(["fit", "satin", "-o", str(out), "--samples", "6000", "--resolution", "8", "--validation", "2000",
+                 "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "validation error is high" in text and "--lam auto" in text and "--resolution 64" in text
+    assert main(["fit", "lambert", "-o", str(out), "--samples", "2000", "--resolution", "4", "--validation", "500",
+                 "--no-progress"]) == 0
+    assert "validation error is high" not in capsys.readouterr().out

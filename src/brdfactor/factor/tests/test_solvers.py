@@ -138,10 +138,15 @@ def test_numpy_fallback_of_the_compiled_scatter(monkeypatch):
 
 
 class _Counter:
+    """The part of a tqdm bar that solvers use."""
+
     n = 0
 
     def update(self, k=1):
         self.n += k
+
+    def set_postfix_str(self, text):
+        self.postfix = text
 
 
 @pytest.mark.parametrize("mask", [False, True])

@@ -103,3 +103,21 @@ def test_one_kfold_splitter_partitions_and_keeps_groups_together():
     n = 205
     perm = np.random.default_rng([3, EVALUATION_FOLDS]).permutation(n)  # the 0.2 splitter, by hand
     assert all(np.array_equal(a, np.sort(perm[i::5])) for i, a in enumerate(fold_rows(n, 5, seed=3)))
+
+
+def test_large_interpolated_sample_sets_validate_on_held_out_measurements():
+    """A sample set too large for K-fold CV whose eval is only an interpolant is validated
+    on held-out measurements of a model refitted without them — never on the
+    interpolant (which is not even built)."""
+    from brdfactor.directions import sample_pairs
+    from brdfactor.formats.scattered import ScatteredSource
+
+    src0 = ref.ExpLinear(ref.EXACT_TERMS["hd"])
+    wi, wo = sample_pairs(60_000, seed=4)
+    src = ScatteredSource(SampleSet(wi, wo, src0.eval(wi, wo)), "big set", reciprocal=False)
+    fac = fit(src, layout="hd", resolution=8, lam=1e-8, validation=5000, progress=False)
+    val = fac.report.errors["validation"]
+    assert "held-out measurements" in val["kind"] and "refitted" in val["kind"]
+    assert val["float"]["count"] >= 3 * 4000  # about 5000 measurements, 3 channels
+    assert val["float"]["rel_rms"] <= TOL["planted_fit"] * 10  # exactly representable data
+    assert "interpolant" not in src.__dict__  # never built
