@@ -38,6 +38,15 @@ from ..render.scene import Camera, Light
 
 NAME = "render"
 HELP = "real-time frame rate: factored vs. Lambertian vs. tabulated BRDF shading"
+EXAMPLES = """\
+examples:
+  brdfactor bench render -o bench-render.json      # venus@90000, 1280x1024, 1/4/8 lights
+  brdfactor bench render --mesh knot@90000 --lights 4 --frames 30
+  brdfactor bench render --size 640x512 --frames 5 --no-tabulated   # a quick smoke run
+"""
+#: bounds of --frames and of each light count
+MAX_FRAMES = 10_000
+MAX_LIGHTS = 64
 
 PAPER = {"fps_factored": 76.0, "fps_lambert": 123.0, "ratio": 76.0 / 123.0, "gpu": "GeForce 3"}
 TARGET_RATIO = 0.8
@@ -47,7 +56,8 @@ FALLBACK_MESH = "knot@90000"  # when the shared Venus scan is absent
 
 def add_arguments(p):
     p.add_argument("--size", default="1280x1024", metavar="WxH", help="image size (default 1280x1024)")
-    p.add_argument("--frames", type=int, default=60, help="timed frames per mode and light count (default 60)")
+    p.add_argument("--frames", type=int, default=60,
+                   help=f"timed frames per mode and light count (default 60, at most {MAX_FRAMES:,})")
     p.add_argument("--mesh", default=DEFAULT_MESH,
                    help="mesh spec (default venus@90000: the shared Venus refined to 90k triangles; "
                         "'knot@90000' needs no shared data)")
@@ -112,14 +122,14 @@ def run(args) -> dict:
 
 def _light_counts(args) -> list:
     """Check ``--frames`` and parse ``--lights`` (comma-separated counts, each >= 1)."""
-    if args.frames < 1:
-        raise InputError(f"--frames must be >= 1, got {args.frames}")
+    if not 1 <= args.frames <= MAX_FRAMES:
+        raise InputError(f"--frames must be within 1..{MAX_FRAMES:,}, got {args.frames}")
     try:
         counts = [int(c) for c in args.lights.split(",") if c.strip()]
     except ValueError:
         raise InputError(f"--lights {args.lights!r}: expected comma-separated integers") from None
-    if not counts or min(counts) < 1:
-        raise InputError(f"--lights {args.lights!r}: light counts must be >= 1")
+    if not counts or min(counts) < 1 or max(counts) > MAX_LIGHTS or len(counts) > 16:
+        raise InputError(f"--lights {args.lights!r}: up to 16 light counts, each within 1..{MAX_LIGHTS}")
     return counts
 
 

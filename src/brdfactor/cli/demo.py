@@ -1,8 +1,11 @@
 """``brdfactor demo``: the whole pipeline on the default material, in one command.
 
 Fits the anisotropic satin (the 2001 paper's analytic material) to α·p(ωi)·q(h)·p(ωo),
-renders it on a built-in mesh under three lights in real time (wgpu), shades the
-exact BRDF on the same G-buffer with the CPU reference, and writes to ``out/demo/``:
+renders it on the built-in Newell teapot (``teapot``: the mesh registry's default,
+res=16, 16,256 triangles, the same mesh as ``brdfactor render --mesh teapot``) under
+three lights in real time (wgpu), framed and exposed automatically (as ``render``'s
+``--camera auto:25,22`` and ``--exposure auto``), shades the exact BRDF on the same
+G-buffer with the CPU reference, and writes to ``out/demo/``:
 
 ``satin.bfac``        the factor file (``brdfactor info`` reads it)
 ``factors.png``       the factor maps p′, q′ enlarged and α, like the paper's results figure
@@ -15,6 +18,7 @@ exact BRDF on the same G-buffer with the CPU reference, and writes to ``out/demo
 """
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from pathlib import Path
@@ -25,6 +29,7 @@ import brdfactor
 
 from .._io import atomic_path, write_text_atomic
 from .._optional import require
+from ..factor.config import FitConfig, cli_options
 from ..factor.io import save
 from ..plot.factors import plot_factor_maps, save_texture_pngs
 from ..render import gpu
@@ -33,27 +38,47 @@ from ..render.meshes import get_mesh
 from ..render.metrics import compare, flip
 from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
 from ..render.renderer import Renderer
-from ._options import parse_size
+from ..render.scene import auto_exposure, tonemap
+from ._options import check_output_folder, one_line_errors, parse_exposure, parse_size
 from .render import parse_camera, parse_light
+
+EXAMPLES = """\
+examples:
+  brdfactor demo                                   # satin on the teapot, into out/demo/
+  brdfactor demo -o out/ggx --material ggx:alpha=0.2 --mesh venus
+  brdfactor demo --resolution 64 --lam 0.01 --size 800x640 --no-progress
+"""
 
 
 def register(sub):
     p = sub.add_parser("demo", help="fit the default material, render it, write out/demo/",
-                       description=__doc__.split("\n\n")[0])
-    p.add_argument("-o", "--out", default="out/demo", help="output folder (default out/demo)")
+                       description=__doc__.split("\n\n")[0], epilog=EXAMPLES,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    one_line_errors(p)
+    p.add_argument("-o", "--out", "--output", dest="out", default="out/demo", metavar="FOLDER",
+                   help="output folder (default out/demo)")
     p.add_argument("--material", default="satin", help="source spec to fit (default: satin)")
-    p.add_argument("--mesh", default="teapot:res=24", help="mesh (default: the built-in Newell teapot, ~37k triangles)")
-    p.add_argument("--size", default="1280x1024", help="image size (default 1280x1024)")
-    p.add_argument("--resolution", type=int, default=32, help="texture resolution (default 32)")
-    p.add_argument("--lam", default="0.1", help="smoothness λ (default 0.1)")
-    p.add_argument("--samples", type=int, default=None, help="fit samples (default: the fit's default)")
+    p.add_argument("--mesh", default=DEMO_MESH,
+                   help="mesh spec (default: teapot, the built-in Newell teapot at the registry's default "
+                        "res=16, 16,256 triangles, as in brdfactor render --mesh teapot)")
+    p.add_argument("--size", default="1280x1024", metavar="WxH", help="image size (default 1280x1024)")
+    p.add_argument("--resolution", default="32", help="texture resolution (default 32)")
+    p.add_argument("--lam", default="0.1", help="smoothness λ, or auto (default 0.1)")
+    p.add_argument("--samples", default=None, help="fit samples (default: the fit's default)")
+    p.add_argument("--exposure", default="auto", metavar="auto|X",
+                   help="exposure of both images (default auto: from the factored render's radiance)")
     p.add_argument("--cpu", action="store_true", help="no GPU: render the ray-traced sphere on the CPU")
+    p.add_argument("--no-progress", "--quiet", dest="no_progress", action="store_true",
+                   help="no progress bars")
     p.set_defaults(func=run)
 
 
+#: the demo's mesh: the registry default of the built-in teapot
+DEMO_MESH = "teapot"
 #: three lights: a warm key, a cool fill and a rim (directions toward the lights)
 DEMO_LIGHTS = ("dir:-0.9,1.0,0.8:2.6,2.4,2.1", "dir:1.0,0.3,0.9:0.5,0.6,0.75", "dir:0.3,0.8,-1.0:1.4")
-DEMO_CAMERA = "25,22,2.7,40"
+#: framed automatically, seen from azimuth 25, elevation 22 (fov 40)
+DEMO_CAMERA = "auto:25,22"
 
 
 def _comparison_figure(path, exact, test, diff, metrics, title):
@@ -76,16 +101,37 @@ def _comparison_figure(path, exact, test, diff, metrics, title):
     plt.close(fig)
 
 
+def _config(args) -> FitConfig:
+    """The fit's options (--resolution, --lam, --samples), parsed and checked by FitConfig."""
+    given = {"resolution": args.resolution, "lam": args.lam, "samples": args.samples}
+    parsed = {f.name: meta["parse"](str(given[f.name])) for f, meta in cli_options()
+              if f.name in given and given[f.name] is not None}
+    return FitConfig(**parsed)
+
+
+def _prepare(args) -> tuple:
+    """Every input checked (and the mesh built) before any work or output.
+    -> ``(out, source, config, (w, h), exposure, mesh or None)``."""
+    out = check_output_folder(args.out)
+    w, h = parse_size(args.size)
+    exposure = parse_exposure(args.exposure)
+    parse_camera(DEMO_CAMERA, w, h)
+    source = brdfactor.open_source(args.material)
+    config = _config(args)
+    use_gpu = not args.cpu and gpu.available()
+    mesh = get_mesh(args.mesh) if use_gpu else None
+    return out, source, config, (w, h), exposure, mesh
+
+
 def run(args) -> int:
     t_all = time.perf_counter()
-    out = Path(args.out)
+    out, source, config, (w, h), exposure, mesh = _prepare(args)
     out.mkdir(parents=True, exist_ok=True)
-    source = brdfactor.open_source(args.material)
-    lam = args.lam if args.lam == "auto" else float(args.lam)
-    print(f"[1/4] fitting {source.name} to α·p(ωi)·q(h)·p(ωo), {args.resolution}×{args.resolution} "
-          f"parabolic maps, λ = {lam}")
+    res, lam = config.resolution, config.lam
+    res_text = f"{res}×{res}" if isinstance(res, int) else str(res)
+    print(f"[1/4] fitting {source.name} to α·p(ωi)·q(h)·p(ωo), {res_text} parabolic maps, λ = {lam}")
     t0 = time.perf_counter()
-    fac = brdfactor.fit(source, resolution=args.resolution, lam=lam, samples=args.samples, progress=True)
+    fac = brdfactor.fit(source, config, progress=not args.no_progress)
     t_fit = time.perf_counter() - t0
     stem = source.name.replace(":", "_").replace("/", "_")
     save(fac, out / f"{stem}.bfac")
@@ -94,21 +140,21 @@ def run(args) -> int:
     plot_factor_maps(fac, out / "factors.png", title=f"{source.name}: f ≈ α·p(ωi)·q(h)·p(ωo)")
     save_texture_pngs(fac, out)
 
-    w, h = parse_size(args.size)
-    camera = parse_camera(DEMO_CAMERA, w, h)
+    camera = parse_camera(DEMO_CAMERA, w, h, mesh if mesh is not None else get_mesh("sphere"))
     lights = [parse_light(s) for s in DEMO_LIGHTS]
-    renderer = None if args.cpu or not gpu.available() else Renderer(texture_format=fac.storage_8bit)
+    renderer = None if mesh is None else Renderer(texture_format=fac.storage_8bit)
     t0 = time.perf_counter()
-    test, test_hdr, gb, frame_ms, where = _render(args, renderer, fac, camera, lights)
+    test, test_hdr, gb, frame_ms, where, exposure = _render(renderer, mesh, fac, camera, lights, exposure)
     t_render = time.perf_counter() - t0
     print("[4/4] shading the exact BRDF on the same pixels (CPU reference) and comparing")
     t0 = time.perf_counter()
-    ex_hdr, ex = shade_gbuffer(gb, camera, lights, source)
+    ex_hdr, ex = shade_gbuffer(gb, camera, lights, source, exposure, progress=not args.no_progress)
     t_exact = time.perf_counter() - t0
     metrics = compare(ex, test, ex_hdr, test_hdr, gb.mask)
     _write_images(out, ex, test, metrics, source.name)
     summary = {
-        "material": args.material, "layout": fac.layout.name, "resolution": args.resolution,
+        "material": args.material, "layout": fac.layout.name, "resolution": res,
+        "mesh": where, "exposure": exposure, "exposure_mode": "auto" if args.exposure == "auto" else "fixed",
         "lam": fac.meta.get("lam", lam), "alpha": fac.alpha.tolist(),
         "storage_bytes_8bit": fac.storage_bytes(8), "fit_seconds": t_fit,
         "fit_errors": fac.meta.get("errors", {}), "render": where, "size": [w, h],
@@ -121,22 +167,26 @@ def run(args) -> int:
     return 0
 
 
-def _render(args, renderer, fac, camera, lights) -> tuple:
+def _render(renderer, mesh, fac, camera, lights, exposure) -> tuple:
     """Step 3: the factored BRDF rendered on the GPU (and timed), or with no *renderer*
-    shaded on the ray-traced sphere by the CPU reference.
-    -> ``(image, hdr, G-buffer, ms per frame or None, where)``."""
+    shaded on the ray-traced sphere by the CPU reference; exposed automatically when
+    *exposure* is "auto". -> ``(image, hdr, G-buffer, ms per frame or None, where, exposure)``."""
     w, h = camera.width, camera.height
     if renderer is None:
         print(f"[3/4] no GPU: shading the ray-traced sphere on the CPU, {w}×{h}, 3 lights")
         gb = raytrace_sphere_gbuffer(camera)
-        test_hdr, test = shade_gbuffer(gb, camera, lights, fac, quantize=fac.storage_8bit)
-        return test, test_hdr, gb, None, "CPU, sphere"
-    mesh = get_mesh(args.mesh)
+        test_hdr, _ = shade_gbuffer(gb, camera, lights, fac, quantize=fac.storage_8bit)
+        e = auto_exposure(test_hdr, gb.mask) if exposure == "auto" else exposure
+        return tonemap(test_hdr, e), test_hdr, gb, None, "CPU, sphere", e
     print(f"[3/4] rendering on the GPU ({gpu.adapter_summary()}): {mesh.name}, "
           f"{mesh.n_triangles:,} triangles, {w}×{h}, 3 lights")
-    res = renderer.render(mesh, fac, camera, lights, exposure=1.0, operator="reinhard")
-    frame_ms = float(np.median(renderer.time_frames(mesh, fac, camera, lights, frames=10)) * 1e3)
-    return res.image / 255.0, res.hdr, renderer.gbuffer(mesh, camera), frame_ms, f"GPU, {mesh.name}"
+    e = 1.0 if exposure == "auto" else exposure
+    res = renderer.render(mesh, fac, camera, lights, exposure=e, operator="reinhard")
+    if exposure == "auto":
+        e = auto_exposure(res.hdr, res.mask)
+        res = renderer.render(mesh, fac, camera, lights, exposure=e, operator="reinhard")
+    frame_ms = float(np.median(renderer.time_frames(mesh, fac, camera, lights, frames=10, exposure=e)) * 1e3)
+    return res.image / 255.0, res.hdr, renderer.gbuffer(mesh, camera), frame_ms, f"GPU, {mesh.name}", e
 
 
 def _write_images(out: Path, ex, test, metrics: dict, title: str):
@@ -168,11 +218,13 @@ def _print_summary(args, source, fac, summary: dict, metrics: dict, out: Path, s
     w, h = summary["size"]
     print()
     print(f"  material       {source.name} ({args.material})")
-    print(f"  factorization  α·p·q·p, 2 maps {args.resolution}×{args.resolution}, "
+    r = summary["resolution"]
+    print(f"  factorization  α·p·q·p, 2 maps {f'{r}×{r}' if isinstance(r, int) else r}, "
           f"{fac.storage_bytes(8):,} bytes at 8 bit, α = {np.array2string(fac.alpha, precision=4)}")
     print(f"  fit            {t_fit:.2f} s" + (f", validation (8-bit maps): relative RMS {rel:.3f}, "
                                                 f"log RMSE {logr:.3f}" if rel is not None else ""))
-    print(f"  render         {summary['render']}, {w}×{h}" + (f", {frame_ms:.1f} ms/frame" if frame_ms else ""))
+    print(f"  render         {summary['render']}, {w}×{h}, exposure {summary['exposure']:.3g}"
+          + (f", {frame_ms:.1f} ms/frame" if frame_ms else ""))
     print(f"  vs exact       PSNR {metrics['psnr_masked']:.2f} dB, ꟻLIP {metrics['flip_masked']:.4f} "
           f"(covered pixels)")
     print(f"  wrote          {out}/: {stem}.bfac factors.png p.png q.png render.png exact.png "

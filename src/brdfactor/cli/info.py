@@ -7,12 +7,20 @@ texture storage and the provenance ``meta`` (λ, solver, errors, times when pres
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 
 from .._json import to_jsonable
 from ..factor.model import FactoredBRDF
-from ..registry import detect_format, open_source
+from ..registry import detect_format, open_source, split_file_spec
+
+EXAMPLES = """\
+examples:
+  brdfactor info ../shared/data/curet/abrdf.dat#leather
+  brdfactor info ../shared/data/merl-nbrdf/brass.h5?phi_d=raw
+  brdfactor info satin.bfac --json
+"""
 
 
 def register(sub):
@@ -20,7 +28,8 @@ def register(sub):
                        description="Describe any source (file, PATH#MEMBER, MODEL:k=v): its kind "
                                    "and flags, measurement counts for measured data, and for "
                                    "factored models the layout, maps, resolutions, alpha, storage "
-                                   "and provenance (lambda, solver, errors, times).")
+                                   "and provenance (lambda, solver, errors, times).",
+                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", help="file, folder, PATH#MEMBER, or MODEL:param=value,...")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
@@ -32,13 +41,12 @@ def describe(spec) -> dict:
     src = open_source(spec)
     d = dict(src.info())
     d["spec"] = os.fspath(spec)
-    path = os.fspath(spec)
-    if not os.path.exists(path) and "#" in path:
-        path = path.rpartition("#")[0]
-    if os.path.exists(path):
-        d["format"] = detect_format(path).name
-        if os.path.isfile(path):
-            d["file_bytes"] = os.path.getsize(path)
+    parts = split_file_spec(os.fspath(spec))
+    if parts is not None:
+        path = parts[0]
+        d["format"] = detect_format(path, claimed=True).name
+        if path.is_file():
+            d["file_bytes"] = path.stat().st_size
     if isinstance(src, FactoredBRDF):
         d["storage_bytes_16bit"] = src.storage_bytes(16)
         d["texture_range"] = [[float(t.min()), float(t.max())] for t in src.textures]

@@ -2,8 +2,8 @@
 
 Subcommands are discovered from the modules of :mod:`brdfactor.cli`; each defines
 ``register(subparsers)``. User errors (:class:`~brdfactor.errors.BRDFactorError`,
-missing files) print one line and exit with status 2; there is never a traceback
-for them.
+``OSError`` such as a missing file or a full disk, ``MemoryError``) print one line and
+exit with status 2; there is never a traceback for them.
 """
 from __future__ import annotations
 
@@ -46,14 +46,18 @@ def main(argv=None) -> int:
     except BRDFactorError as exc:
         print(f"brdfactor {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except (FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        name = exc.filename or ""
-        print(f"brdfactor {args.command}: error: {name}: {exc.strerror}", file=sys.stderr)
-        return 2
     except BrokenPipeError:  # e.g. `brdfactor info X | head`: not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except OSError as exc:  # the environment (missing file, full disk, permissions), not a bug
+        name = f"{exc.filename}: " if exc.filename else ""
+        print(f"brdfactor {args.command}: error: {name}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"brdfactor {args.command}: error: out of memory; try smaller inputs or options",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"brdfactor {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -31,8 +31,8 @@ from ..render.meshes import BUILTIN, get_mesh
 from ..render.metrics import compare, flip
 from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
 from ..render.renderer import Renderer
-from ..render.scene import Camera, Light
-from ._options import parse_size
+from ..render.scene import Camera, Light, auto_exposure, fit_camera, orbit_direction, tonemap
+from ._options import check_output, one_line_errors, parse_exposure, parse_size
 
 LIGHT_HELP = """\
 light, repeatable: KIND:x,y,z[:r,g,b | :i] with KIND 'dir' (x,y,z the direction toward
@@ -43,10 +43,18 @@ Default: three directional lights (key dir:-1,1,0.7:3, fill dir:1,0.2,0.8:0.6,
 rim dir:0.4,0.6,-1:1.5)."""
 
 CAMERA_HELP = """\
-camera: either 'AZIMUTH,ELEVATION,DISTANCE[,FOV]' (degrees, degrees, units, degrees:
-an orbit about the origin, y up, azimuth 0 looking down -z from +z) or space-separated
-key=value items 'eye=x,y,z target=x,y,z up=x,y,z fov=F'. Default '20,15,3.2,40'
-(meshes are scaled into the unit sphere)."""
+camera: 'auto' (default: frame the mesh, seen from azimuth 20, elevation 15, fov 40),
+'auto:AZIMUTH,ELEVATION[,FOV]' (frame it from there), 'AZIMUTH,ELEVATION,DISTANCE[,FOV]'
+(degrees, degrees, units, degrees: an orbit about the origin, y up, azimuth 0 looking
+down -z from +z; meshes are scaled into the unit sphere) or space-separated key=value
+items 'eye=x,y,z target=x,y,z up=x,y,z fov=F'."""
+
+EXAMPLES = """\
+examples:
+  brdfactor render satin.bfac --mesh teapot -o satin.png --compare-exact satin
+  brdfactor render ggx:alpha=0.2 --mesh venus --size 800x800 -o ggx.png --exposure 2
+  brdfactor render satin.bfac --mesh sphere:res=128 --camera auto:40,30 --light dir:-1,1,1:3 -o s.png
+"""
 
 DESCRIPTION = """\
 Render a factor file or any BRDF source on a mesh and write a PNG.
@@ -59,25 +67,35 @@ writes OUT_exact.png, OUT_diff.png (the FLIP error map, magma, 0..1) and
 OUT_metrics.json (PSNR, FLIP, HDR PSNR and relative errors), also printed."""
 
 DEFAULT_LIGHTS = ("dir:-1,1,0.7:3", "dir:1,0.2,0.8:0.6", "dir:0.4,0.6,-1:1.5")
-DEFAULT_CAMERA = "20,15,3.2,40"
+DEFAULT_CAMERA = "auto"
+#: the orbit of ``--camera auto``: azimuth, elevation, fov (degrees)
+AUTO_VIEW = (20.0, 15.0, 40.0)
+#: the largest |coordinate| of a light or camera, and of a light's intensity
+MAX_COORDINATE = 1e4
+MAX_INTENSITY = 1e6
 
 
 def register(sub):
     p = sub.add_parser(
         "render", help="render a factor file or any BRDF source on a mesh (PNG)",
-        description=DESCRIPTION,
+        description=DESCRIPTION, epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter)
+    one_line_errors(p)
     p.add_argument("source", metavar="FILE_OR_SOURCE",
                    help="factor file, BRDF file, PATH#MEMBER, or MODEL:param=value,...")
-    p.add_argument("-o", "--out", required=True, metavar="OUT.png", help="output PNG")
+    p.add_argument("-o", "--out", "--output", dest="out", required=True, metavar="OUT.png",
+                   help="output PNG")
     p.add_argument("--mesh", default="sphere",
                    help=f"mesh file (.obj/.ply/.glb/...), built-in ({', '.join(BUILTIN.choices)}; "
                         "e.g. sphere:res=128), a shared mesh name (venus, stanford-bunny, ...); "
                         "append @N to refine to N triangles (default: sphere)")
-    p.add_argument("--size", default="1280x1024", metavar="WxH", help="image size (default 1280x1024)")
+    p.add_argument("--size", default="1280x1024", metavar="WxH",
+                   help="image size (default 1280x1024; at most 4096x4096 pixels in all)")
     p.add_argument("--light", action="append", metavar="SPEC", help=LIGHT_HELP)
     p.add_argument("--camera", default=DEFAULT_CAMERA, metavar="SPEC", help=CAMERA_HELP)
-    p.add_argument("--exposure", type=float, default=1.0, help="multiplier before the tone map (default 1)")
+    p.add_argument("--exposure", default="auto", metavar="auto|X",
+                   help="multiplier before the tone map, or 'auto' (default): the 97th percentile of the "
+                        "covered pixels' brightest channel is mapped to a display level of about 74%% (188/255)")
     p.add_argument("--tonemap", default="reinhard", choices=["reinhard", "clamp"],
                    help="tone map (default reinhard: x/(1+x))")
     p.add_argument("--texture-format", default=None, choices=["log8", "unorm8", "float16"],
@@ -91,11 +109,12 @@ def register(sub):
                    help="also write the linear radiance as OUT.pfm (and OUT_exact.pfm)")
     p.add_argument("--cpu", action="store_true",
                    help="no GPU: CPU reference on the ray-traced sphere (--mesh sphere only)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (CPU shading)")
     p.set_defaults(func=run)
 
 
 # ----------------------------------------------------------------- parsing
-def _floats(text: str, n, what: str):
+def _floats(text: str, n, what: str, limit: float = MAX_COORDINATE):
     try:
         vals = [float(x) for x in text.split(",")]
     except ValueError:
@@ -103,6 +122,8 @@ def _floats(text: str, n, what: str):
     if len(vals) not in ((n,) if isinstance(n, int) else n) or not all(map(math.isfinite, vals)):
         raise SpecError(f"{what}: {text!r} needs {n if isinstance(n, int) else ' or '.join(map(str, n))} "
                         f"finite numbers")
+    if any(abs(v) > limit for v in vals):
+        raise SpecError(f"{what}: {text!r}: each number must be within ±{limit:g}")
     return vals
 
 
@@ -113,17 +134,24 @@ def parse_light(text: str):
     if len(parts) not in (2, 3) or parts[0] not in kinds:
         raise SpecError(f"--light {text!r}: expected dir:x,y,z[:r,g,b] or point:x,y,z[:r,g,b]")
     pos = np.array(_floats(parts[1], 3, f"--light {text!r} position"))
-    rgb = np.array(_floats(parts[2], (1, 3), f"--light {text!r} intensity")) if len(parts) == 3 else 1.0
+    rgb = np.array(_floats(parts[2], (1, 3), f"--light {text!r} intensity", MAX_INTENSITY)) \
+        if len(parts) == 3 else 1.0
     if np.any(np.asarray(rgb) < 0):
         raise SpecError(f"--light {text!r}: intensity must be >= 0")
-    if kinds[parts[0]] == "directional" and not np.linalg.norm(pos) > 0:
+    if kinds[parts[0]] == "directional" and not np.abs(pos).max() > 1e-30:
         raise SpecError(f"--light {text!r}: a direction must not be zero")
     return Light(kinds[parts[0]], pos, np.broadcast_to(rgb, (3,)))
 
 
-def parse_camera(text: str, width: int, height: int):
-    """Orbit ``az,el,dist[,fov]`` or ``eye=.. target=.. up=.. fov=..`` -> Camera."""
+def parse_camera(text: str, width: int, height: int, mesh=None):
+    """``auto[:az,el[,fov]]`` (needs *mesh*), orbit ``az,el,dist[,fov]`` or
+    ``eye=.. target=.. up=.. fov=..`` -> Camera.
+
+    Without *mesh*, ``auto`` is only checked, and the camera returned is the orbit at
+    the same angles and distance 3.2 (the framing needs the mesh)."""
     text = text.strip()
+    if text.lower().startswith("auto"):
+        return _auto_camera(text, width, height, mesh)
     if "=" in text:
         kw = {}
         for item in text.replace(";", " ").split():
@@ -144,12 +172,42 @@ def parse_camera(text: str, width: int, height: int):
             raise SpecError(f"--camera {text!r}: the distance must be > 0")
         eye = dist * np.array([np.cos(el) * np.sin(az), np.sin(el), np.cos(el) * np.cos(az)])
         cam = Camera(eye=eye, width=width, height=height, fov_y=vals[3] if len(vals) == 4 else 40.0)
-    if not 0 < cam.fov_y < 180:
-        raise SpecError(f"--camera {text!r}: fov must be within (0, 180) degrees")
+    return _check_camera(cam, text)
+
+
+def _check_camera(cam: Camera, text: str) -> Camera:
+    """Refuse a degenerate camera; move the far plane out when the eye is far away."""
+    if not 0.1 <= cam.fov_y <= 179:
+        raise SpecError(f"--camera {text!r}: fov must be within 0.1..179 degrees")
     f = np.asarray(cam.target, float) - np.asarray(cam.eye, float)
-    if not np.linalg.norm(f) > 0 or np.linalg.norm(np.cross(f, cam.up)) < 1e-9 * np.linalg.norm(f):
+    up = np.asarray(cam.up, float)
+    up = up / max(np.abs(up).max(), 1e-300)
+    if not (np.linalg.norm(f) > 1e-9 and np.abs(up).max() > 0) \
+            or np.linalg.norm(np.cross(f, up)) < 1e-9 * np.linalg.norm(f):
         raise SpecError(f"--camera {text!r}: eye equals target, or the view is parallel to up")
+    reach = float(np.linalg.norm(cam.eye)) + 2.0  # meshes are within the unit sphere
+    if reach > cam.far:
+        cam.far = 2.0 * reach
     return cam
+
+
+def _auto_camera(text: str, width: int, height: int, mesh):
+    """``auto`` or ``auto:AZIMUTH,ELEVATION[,FOV]``: :func:`fit_camera` on *mesh*."""
+    az, el, fov = AUTO_VIEW
+    head, _, rest = text.partition(":")
+    if head.lower() != "auto" or (_ and not rest):
+        raise SpecError(f"--camera {text!r}: expected auto or auto:AZIMUTH,ELEVATION[,FOV]")
+    if rest:
+        vals = _floats(rest, (2, 3), f"--camera {text!r}")
+        az, el = vals[:2]
+        fov = vals[2] if len(vals) == 3 else fov
+    if not -90 < el < 90:
+        raise SpecError(f"--camera {text!r}: the elevation must be within (-90, 90) degrees")
+    if not 0.1 <= fov <= 179:
+        raise SpecError(f"--camera {text!r}: fov must be within 0.1..179 degrees")
+    if mesh is None:
+        return Camera(eye=3.2 * orbit_direction(az, el), width=width, height=height, fov_y=fov)
+    return fit_camera(mesh.positions, width, height, azimuth=az, elevation=el, fov_y=fov)
 
 
 # ----------------------------------------------------------------- rendering
@@ -186,6 +244,7 @@ class _Job:
     mesh: object
     renderer: object
     texture_format: str
+    exposure: object  # a number, or "auto"
 
 
 @dataclass(frozen=True)
@@ -198,6 +257,7 @@ class _Image:
     mask: np.ndarray
     how: str
     gbuffer: object
+    exposure: float
 
 
 def run(args) -> int:
@@ -216,53 +276,66 @@ def run(args) -> int:
     _write_all(outputs)
     w, h = job.size
     tri = f" ({n_tri:,} triangles)" if n_tri else ""
-    print(f"{job.out}: {w}x{h}, {job.source.name} on {mesh_name}{tri}, {img.how}, {dt:.2f} s")
+    expo = f"exposure {'auto ' if job.exposure == 'auto' else ''}{img.exposure:.4g}"
+    cover = 100.0 * float(np.mean(img.mask))
+    print(f"{job.out}: {w}x{h}, {job.source.name} on {mesh_name}{tri}, {img.how}, {expo}, "
+          f"{cover:.0f}% of pixels covered, {dt:.2f} s")
+    if not img.mask.any():
+        print(f"brdfactor render: warning: the mesh covers no pixel; check --camera {args.camera!r}",
+              file=sys.stderr)
     if metrics is not None:
         _print_metrics(job.exact.name, metrics, list(outputs)[1:])
     return 0
 
 
 def _job(args) -> _Job:
-    """Parse and check the arguments; open the sources and the mesh."""
-    out = Path(args.out)
-    if out.suffix.lower() != ".png":
-        raise SpecError(f"-o {args.out!r}: the output must be a .png file")
+    """Parse and check the arguments (cheap checks first); open the sources and the mesh."""
+    out = check_output(args.out, "-o")
     w, h = parse_size(args.size)
     lights = [parse_light(s) for s in (args.light or DEFAULT_LIGHTS)]
-    camera = parse_camera(args.camera, w, h)
-    if not (math.isfinite(args.exposure) and args.exposure > 0):
-        raise SpecError(f"--exposure must be a positive number, got {args.exposure}")
+    parse_camera(args.camera, w, h)  # the syntax, before the mesh is built
+    exposure = parse_exposure(args.exposure)
     source = open_source(args.source)
     exact = open_source(args.compare_exact) if args.compare_exact else None
     mesh = get_mesh(args.mesh)  # validated even when the sphere is ray-traced
+    camera = parse_camera(args.camera, w, h, mesh)
     renderer = _renderer(args)
     tf = args.texture_format or getattr(source, "storage_8bit", "unorm8")
-    return _Job(out, (w, h), lights, camera, source, exact, mesh, renderer, tf)
+    return _Job(out, (w, h), lights, camera, source, exact, mesh, renderer, tf, exposure)
 
 
 def _render(args, job: _Job) -> _Image:
-    """A factored BRDF on the GPU; any other source (or no GPU) by the CPU reference."""
+    """A factored BRDF on the GPU; any other source (or no GPU) by the CPU reference.
+    ``--exposure auto``: exposed from the image's own radiance (the GPU renders twice)."""
     if isinstance(job.source, FactoredBRDF) and job.renderer is not None:
-        res = job.renderer.render(job.mesh, job.source, job.camera, job.lights, exposure=args.exposure,
-                                  operator=args.tonemap, texture_format=job.texture_format)
-        return _Image(res.image, res.hdr, res.mask, "GPU", None)
+        def draw(e):
+            return job.renderer.render(job.mesh, job.source, job.camera, job.lights, exposure=e,
+                                       operator=args.tonemap, texture_format=job.texture_format)
+        res = draw(1.0 if job.exposure == "auto" else job.exposure)
+        e = job.exposure
+        if e == "auto":
+            e = auto_exposure(res.hdr, res.mask, args.tonemap)
+            res = draw(e) if e != 1.0 else res
+        return _Image(res.image, res.hdr, res.mask, "GPU", None, e)
     gb, how = _gbuffer(args, job.renderer, job.mesh, job.camera)
-    hdr, srgb = shade_gbuffer(gb, job.camera, job.lights, job.source, args.exposure, args.tonemap,
-                              quantize=job.texture_format, progress=_tty())
-    return _Image(srgb, hdr, gb.mask, f"CPU reference on the {how}", gb)
+    hdr, _ = shade_gbuffer(gb, job.camera, job.lights, job.source, 1.0, args.tonemap,
+                           quantize=job.texture_format, progress=_progress(args))
+    e = auto_exposure(hdr, gb.mask, args.tonemap) if job.exposure == "auto" else job.exposure
+    return _Image(tonemap(hdr, e, args.tonemap), hdr, gb.mask, f"CPU reference on the {how}", gb, e)
 
 
 def _compare_exact(args, job: _Job, img: _Image, where: dict, outputs: dict) -> dict:
     """Shade the exact source on the same G-buffer and compare; add the exact image, the
     ꟻLIP map and the metrics to *outputs*. -> the metrics."""
     gb = img.gbuffer if img.gbuffer is not None else _gbuffer(args, job.renderer, job.mesh, job.camera)[0]
-    ex_hdr, ex_srgb = shade_gbuffer(gb, job.camera, job.lights, job.exact, args.exposure, args.tonemap,
-                                    progress=_tty())
+    ex_hdr, ex_srgb = shade_gbuffer(gb, job.camera, job.lights, job.exact, img.exposure, args.tonemap,
+                                    progress=_progress(args))
     test = img.srgb / 255.0 if img.srgb.dtype == np.uint8 else img.srgb
     metrics = compare(ex_srgb, test, ex_hdr, img.hdr, img.mask)
     metrics.update({"source": args.source, "exact": args.compare_exact, **where,
                     "size": list(job.size), "render": img.how,
-                    "texture_format": job.texture_format, "exposure": args.exposure,
+                    "texture_format": job.texture_format, "exposure": img.exposure,
+                    "exposure_mode": "auto" if job.exposure == "auto" else "fixed",
                     "tonemap": args.tonemap, "covered_pixels": int(np.count_nonzero(img.mask))})
     stem = job.out.with_suffix("")
     outputs[Path(f"{stem}_exact.png")] = ("png", ex_srgb)
@@ -283,8 +356,8 @@ def _print_metrics(exact_name: str, metrics: dict, written):
         print(f"  wrote {p}")
 
 
-def _tty() -> bool:
-    return sys.stderr.isatty()
+def _progress(args) -> bool:
+    return sys.stderr.isatty() and not getattr(args, "no_progress", False)
 
 
 def _fmt(x, nd=2):

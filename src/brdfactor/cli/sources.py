@@ -1,15 +1,27 @@
 """``brdfactor sources``: list file formats, analytic models and presets."""
 from __future__ import annotations
 
+import argparse
 import json
 
 from ..registry import formats, models, presets
+
+EXAMPLES = """\
+examples:
+  brdfactor sources
+  brdfactor sources --json | python -m json.tool
+  brdfactor info ../shared/data/merl-nbrdf/brass.h5?phi_d=raw   # a reader option from the list
+"""
 
 
 def register(sub):
     p = sub.add_parser("sources", help="list file formats, analytic models and presets",
                        description="List the file formats brdfactor reads, the analytic models "
-                                   "with their parameters (defaults and valid ranges), and presets.")
+                                   "with their parameters (defaults and valid ranges), and presets. "
+                                   "A file spec is PATH, PATH?option=value,option2=value2 (reader "
+                                   "options, listed under each format) and/or PATH#MEMBER "
+                                   "(e.g. abrdf.dat#5); the canonical order is PATH?OPTIONS#MEMBER.",
+                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
@@ -19,7 +31,9 @@ def run(args) -> int:
     if args.json:
         print(json.dumps({
             "formats": {k: {"description": f.description, "extensions": list(f.extensions),
-                            "reference": f.reference} for k, f in fm.items()},
+                            "reference": f.reference,
+                            "options": {n: {"values": list(o.values), "default": o.default, "help": o.help}
+                                        for n, o in (f.options or {}).items()}} for k, f in fm.items()},
             "models": {k: {"reference": c.reference,
                            "params": {p.name: {"default": p.default, "range": [p.lo, p.hi], "doc": p.doc}
                                       for p in c.PARAMS}} for k, c in ms.items()},
@@ -27,10 +41,13 @@ def run(args) -> int:
                         for k, v in ps.items()},
         }, indent=2, default=str))
         return 0
-    print("File formats (detected by content; PATH#MEMBER picks a member):")
+    print("File formats (detected by content; PATH#MEMBER picks a member; "
+          "PATH?option=value,... sets reader options):")
     for k, f in sorted(fm.items()):
         ext = ", ".join(f.extensions)
         print(f"  {k:13s} {f.description}" + (f"  [{ext}]" if ext else ""))
+        for n, o in (f.options or {}).items():
+            print(f"  {'':13s}   ?{n}={'|'.join(o.values)} (default {o.default}): {o.help}")
     print("\nAnalytic models (spec: MODEL:param=value,...; RGB values as r/g/b):")
     for k, c in sorted(ms.items()):
         print("  " + c.describe().replace("\n", "\n  "))

@@ -15,8 +15,13 @@ The window title shows the material, the exposure and the frame time (GPU submit
 to completion, averaged over the last frames). A factor file is rendered with its
 generated shader; any other BRDF source is first tabulated at MERL resolution
 (isotropic table, see :mod:`brdfactor.render.materials`). ``--frames N
---screenshot OUT.png`` draws N frames, saves the last one as presented and exits
+-o OUT.png`` draws N frames, saves the last one as presented and exits
 (for tests and scripted captures).
+
+The view starts framed on the mesh, under a three-point light rig — the draggable
+key light, a fill light on the other side of the camera and a rim light behind the
+object (both follow the camera as it orbits) — and, with ``--exposure auto`` (the
+default), each material exposed from a small offscreen render of its own.
 """
 from __future__ import annotations
 
@@ -39,17 +44,33 @@ from ..render.gpu import ensure_runtime_dir, get_device
 from ..render.materials import tabulate
 from ..render.meshes import BUILTIN, get_mesh
 from ..render.renderer import Renderer
-from ..render.scene import Camera, Light
+from ..render.scene import Camera, Light, auto_exposure, fit_camera, orbit_direction
 from ..render.shaders import source as shader_source
-from ._options import parse_size
+from ._options import check_output, one_line_errors, parse_exposure, parse_size
 
 EXPOSURE_STEP = 2 ** 0.25
+#: the initial orbit (radians): azimuth, elevation; and the field of view (degrees)
+VIEW_AZIMUTH, VIEW_ELEVATION, VIEW_FOV = 0.35, 0.25, 40.0
+#: the fill and rim lights of the rig: (azimuth relative to the camera's, elevation, both
+#: degrees; grey intensity). The key light (intensity 3) is the draggable one.
+RIG = ((55.0, 10.0, 0.8), (200.0, 35.0, 1.5))
+KEY_INTENSITY = 3.0
+#: --frames at most (a scripted capture, not a soak test)
+MAX_FRAMES = 100_000
+
+EXAMPLES = """\
+examples:
+  brdfactor view satin.bfac                        # drag to orbit, shift+drag the key light
+  brdfactor view satin.bfac ggx:alpha=0.2 --mesh venus --lights 3
+  brdfactor view satin.bfac --mesh teapot --frames 10 -o shot.png --size 640x480
+"""
 
 
 def register(sub):
     p = sub.add_parser("view", help="interactive real-time viewer of factor files (and other sources)",
-                       description=__doc__.split("\n\n", 1)[1],
+                       description=__doc__.split("\n\n", 1)[1], epilog=EXAMPLES,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    one_line_errors(p)
     p.add_argument("files", nargs="+", metavar="FILE",
                    help="factor files (.bfac) or any BRDF source (tabulated first)")
     p.add_argument("--mesh", default="sphere", help=f"mesh spec: a file, a built-in ({', '.join(BUILTIN.choices)}) "
@@ -57,12 +78,17 @@ def register(sub):
     p.add_argument("--size", default="960x720", metavar="WxH", help="window size (default 960x720)")
     p.add_argument("--texture-format", choices=["log8", "unorm8", "float16"], default=None,
                    help="factor texture format (default: each model's own 8-bit storage)")
-    p.add_argument("--exposure", type=float, default=1.0, help="initial exposure multiplier (default 1)")
+    p.add_argument("--exposure", default="auto", metavar="auto|X",
+                   help="initial exposure: a multiplier, or auto (default: each material exposed from a "
+                        "small offscreen render, as brdfactor render --exposure auto)")
     p.add_argument("--tonemap", choices=["reinhard", "clamp"], default="reinhard")
-    p.add_argument("--lights", type=int, default=1,
-                   help="number of lights: the draggable key light plus N-1 fixed fill lights (default 1)")
-    p.add_argument("--frames", type=int, default=0, metavar="N", help="draw N frames, then exit (0: run until closed)")
-    p.add_argument("--screenshot", metavar="OUT.png", help="save the last drawn frame as a PNG (with --frames)")
+    p.add_argument("--lights", type=int, default=3,
+                   help="number of lights: 3 (default) is the key (draggable), fill and rim rig; "
+                        "1 the key alone, 2 key and fill; more add dim lights around the object")
+    p.add_argument("--frames", type=int, default=0, metavar="N",
+                   help=f"draw N frames, then exit (0: run until closed; at most {MAX_FRAMES:,})")
+    p.add_argument("-o", "--out", "--screenshot", dest="screenshot", metavar="OUT.png",
+                   help="save the last drawn frame as a PNG (with --frames)")
     p.set_defaults(func=run)
 
 
@@ -74,10 +100,11 @@ class ViewState:
     """
 
     def __init__(self, n_materials: int, *, exposure: float = 1.0, operator: str = "reinhard",
-                 radius: float = 1.0, center=(0.0, 0.0, 0.0)):
+                 radius: float = 1.0, center=(0.0, 0.0, 0.0), distance: float | None = None):
         self.n_materials = n_materials
         self.radius = float(radius)
         self.center = np.asarray(center, dtype=np.float64)
+        self.initial_distance = 3.2 * self.radius if distance is None else float(distance)
         self.initial_exposure = float(exposure)
         self.operator = operator
         self.quit = False
@@ -85,7 +112,7 @@ class ViewState:
         self._drag = None
 
     def reset(self):
-        self.azimuth, self.elevation, self.distance = 0.35, 0.25, 3.2 * self.radius
+        self.azimuth, self.elevation, self.distance = VIEW_AZIMUTH, VIEW_ELEVATION, self.initial_distance
         self.light_azimuth, self.light_elevation = -0.6, 0.7
         self.exposure = self.initial_exposure
         self.index = getattr(self, "index", 0)
@@ -101,14 +128,20 @@ class ViewState:
                          ce * math.cos(self.light_azimuth)])
 
     def camera(self, width: int, height: int):
-        return Camera(eye=self.eye(), target=self.center.copy(), fov_y=40.0, width=width, height=height,
+        return Camera(eye=self.eye(), target=self.center.copy(), fov_y=VIEW_FOV, width=width, height=height,
                       near=0.01 * self.radius, far=20.0 * self.radius)
 
-    def lights(self, n: int = 1):
-        out = [Light("directional", self.light_direction(), [3.0, 3.0, 3.0])]
-        for k in range(1, n):
-            a = 2 * math.pi * k / max(n - 1, 1)
-            out.append(Light("directional", [math.cos(a), 0.3, math.sin(a)], [0.6 / (n - 1)] * 3))
+    def lights(self, n: int = 3):
+        """The key light (draggable), then the fill and rim of :data:`RIG` (placed
+        relative to the camera's azimuth, so they follow the orbit), then dim lights
+        around the object for ``n > 3``."""
+        out = [Light("directional", self.light_direction(), [KEY_INTENSITY] * 3)]
+        for az, el, intensity in RIG[:max(n - 1, 0)]:
+            out.append(Light("directional", orbit_direction(math.degrees(self.azimuth) + az, el), [intensity] * 3))
+        extra = n - 1 - len(RIG)
+        for k in range(max(extra, 0)):
+            a = 2 * math.pi * k / extra
+            out.append(Light("directional", [math.cos(a), 0.3, math.sin(a)], [0.6 / extra] * 3))
         return out
 
     def handle(self, ev: dict) -> bool:
@@ -231,21 +264,45 @@ def _init_glfw(glfw):
         raise BRDFactorError(f"cannot open a window: {why}{hint}")
 
 
+def initial_state(mesh, n_materials: int, width: int, height: int, exposure, operator: str) -> ViewState:
+    """The view at start: framed on *mesh* (:func:`fit_camera` from the initial orbit)."""
+    lo, hi = mesh.bounds()
+    cam = fit_camera(mesh.positions, width, height, azimuth=math.degrees(VIEW_AZIMUTH),
+                     elevation=math.degrees(VIEW_ELEVATION), fov_y=VIEW_FOV)
+    return ViewState(n_materials, exposure=1.0 if exposure == "auto" else exposure, operator=operator,
+                     radius=float(np.max(hi - lo) / 2), center=cam.target,
+                     distance=float(np.linalg.norm(cam.eye - cam.target)))
+
+
+def material_exposures(renderer, mesh, materials, state: ViewState, n_lights: int, size=(160, 120)) -> list:
+    """The auto exposure of each material: a small offscreen render of the initial view."""
+    cam = state.camera(*size)
+    out = []
+    for _, mat in materials:
+        res = renderer.render(mesh, mat, cam, state.lights(n_lights), exposure=1.0, operator=state.operator)
+        out.append(auto_exposure(res.hdr, res.mask, state.operator))
+    return out
+
+
 def run(args) -> int:
     w, h = _check(args)
+    exposure = parse_exposure(args.exposure)
+    mesh = get_mesh(args.mesh)
     ensure_runtime_dir()
     _init_glfw(require("glfw", "the interactive viewer"))
     materials = load_materials(args.files)
-    mesh = get_mesh(args.mesh)
-    lo, hi = mesh.bounds()
-    state = ViewState(len(materials), exposure=args.exposure, operator=args.tonemap,
-                      radius=float(np.max(hi - lo) / 2), center=(lo + hi) / 2)
+    state = initial_state(mesh, len(materials), w, h, exposure, args.tonemap)
     device = get_device()
     renderer = Renderer(texture_format=args.texture_format, device=device)
+    if exposure == "auto":
+        base = material_exposures(Renderer(texture_format=args.texture_format, device=device), mesh,
+                                  materials, state, args.lights)
+    else:
+        base = [1.0] * len(materials)
     rc_glfw = require("rendercanvas.glfw", "the interactive viewer")
     canvas, context, fmt, can_read = _open_canvas(rc_glfw, device, w, h)
     view = _Viewer(args, canvas, context, fmt, can_read, device, renderer, _Blit(device, fmt), mesh,
-                   materials, state)
+                   materials, state, base)
     canvas.add_event_handler(view.on_event, "pointer_down", "pointer_move", "pointer_up", "wheel", "key_down")
     canvas.request_draw(view.draw)
     rc_glfw.loop.run()
@@ -257,14 +314,15 @@ def run(args) -> int:
 def _check(args) -> tuple:
     """Check the options; -> the window size ``(w, h)``."""
     w, h = parse_size(args.size, minimum=16)
-    if args.frames < 0:
-        raise InputError(f"--frames must be >= 0, got {args.frames}")
+    if not 0 <= args.frames <= MAX_FRAMES:
+        raise InputError(f"--frames must be within 0..{MAX_FRAMES:,}, got {args.frames}")
     if args.screenshot and not args.frames:
-        raise InputError("--screenshot needs --frames N (the frame to save)")
-    if args.lights < 1:
-        raise InputError(f"--lights must be >= 1, got {args.lights}")
-    if not (math.isfinite(args.exposure) and args.exposure > 0):
-        raise InputError(f"--exposure must be a positive number, got {args.exposure}")
+        raise InputError("-o/--screenshot needs --frames N (the frame to save)")
+    if args.screenshot:
+        check_output(args.screenshot, "-o")
+    if not 1 <= args.lights <= 64:
+        raise InputError(f"--lights must be within 1..64, got {args.lights}")
+    parse_exposure(args.exposure)
     return w, h
 
 
@@ -301,6 +359,7 @@ class _Viewer:
     mesh: object
     materials: list
     state: ViewState
+    base_exposure: list
     frames: int = 0
     times: list = field(default_factory=list)
     shot: object = None
@@ -312,9 +371,10 @@ class _Viewer:
         st, dev = self.state, self.device
         name, mat = self.materials[st.index]
         cam = st.camera(pw, ph)
+        exposure = st.exposure * self.base_exposure[st.index]
         t0 = time.perf_counter()
         cb = self.renderer.encode(self.mesh, mat, cam, st.lights(self.args.lights),
-                                  exposure=st.exposure, operator=st.operator)
+                                  exposure=exposure, operator=st.operator)
         dev.queue.submit([cb])
         tex = self.context.get_current_texture()
         dev.queue.submit([self.blit.encode(self.renderer.display_texture, tex.create_view())])
@@ -323,7 +383,7 @@ class _Viewer:
         self.frames += 1
         ms = 1e3 * float(np.mean(self.times))
         self.canvas.set_title(f"brdfactor view [{st.index + 1}/{len(self.materials)}] {name} | "
-                              f"{ms:.1f} ms ({1e3 / ms:.0f} fps) | exposure {st.exposure:.2f} {st.operator}")
+                              f"{ms:.1f} ms ({1e3 / ms:.0f} fps) | exposure {exposure:.3g} {st.operator}")
         if self.args.frames and self.frames >= self.args.frames:
             if self.args.screenshot:
                 self.shot = self._read_back(tex, pw, ph)

@@ -6,11 +6,19 @@ Inputs (:func:`expand_inputs`)
   (:func:`brdfactor.registry.detect_format`); a CURET ``abrdf.dat`` (or its folder)
   expands to all its samples, ``PATH#N``;
 * a folder — every MERL / RGL / Neural-BRDF file inside (recursively, sorted), and
-  every CURET database inside; other files are skipped with a note;
+  every CURET database inside; other files (and files that fail to open) are skipped
+  with a note;
 * a source spec (``ggx-aniso:alpha_x=0.1``, ``PATH#MEMBER``).
 
-An explicitly named file whose format cannot be detected is kept as a material: its
-tasks fail (with the reader's message) like any other failure.
+A material is named by its file and canonical member: ``abrdf.dat#5``,
+``abrdf.dat#leather`` and the 5th sample of ``abrdf.dat`` are one material, key
+``curet-05-leather``; naming a material twice (by any spelling) is an error.
+
+Everything is validated before the first task starts and before anything is written:
+every option's range, the methods, the image scenes, the output folder (new, empty, or
+an earlier batch's), every input (each named file opened and checked whole) and the
+Dask scheduler (connected). A failure is a :class:`~brdfactor.errors.BRDFactorError`
+(one line on the command line, exit status 2) and creates nothing.
 
 Tasks and outputs
 -----------------
@@ -38,11 +46,13 @@ import io
 import json
 import os
 import re
+import tempfile
 import time
 import traceback
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .._io import write_text_atomic
@@ -52,9 +62,10 @@ from .._progress import progress_bar
 from ..errors import BRDFactorError, InputError, unknown_choice
 from ..factor.io import save as save_factors
 from ..factor.model import FactoredBRDF
-from ..formats.curet1999 import CURETDatabase
+from ..formats.curet1999 import SAMPLE_NAMES, CURETDatabase, sample_number
+from ..formats.curet1999 import slug as curet_slug
 from ..registry import detect_format, open_source
-from .evaluate import IMAGES, fit_and_evaluate
+from .evaluate import IMAGES, fit_and_evaluate, image_shape
 from .methods import parse_methods
 from .tables import summary_markdown
 
@@ -84,46 +95,73 @@ def safe_key(text: str) -> str:
     return k or "material"
 
 
-def _curet_materials(path: Path) -> list:
-    db = CURETDatabase(path)
-    data = db.folder / "abrdf.dat"
-    base = data if data.is_file() else path
-    return [Material(f"curet-{n:02d}", f"{base}#{n}", "curet") for n in sorted(db.values)]
+def curet_key(number: int) -> str:
+    """The key of CURET sample *number*: ``curet-05-leather`` (number, then canonical name)."""
+    name = SAMPLE_NAMES.get(int(number))
+    return f"curet-{int(number):02d}" + (f"-{safe_key(curet_slug(name))}" if name else "")
 
 
 @dataclass
 class _Found:
-    """What the inputs hold so far: materials, notes, and the CURET folders already seen."""
+    """What the inputs hold so far: materials, notes, and each material's identity (the file
+    and canonical member it resolves to) -> the input that named it."""
 
     mats: list = field(default_factory=list)
     notes: list = field(default_factory=list)
-    curet: set = field(default_factory=set)
+    seen: dict = field(default_factory=dict)
+
+    def add(self, identity, material: Material, origin: tuple, *, quiet_repeat: bool = False):
+        """Add *material* unless its *identity* was seen. *origin* is ``(index, text)`` of
+        the input that names it: a repeat from another input is an error (the same material
+        twice); *quiet_repeat* skips one from the same input (a folder's CURET files)."""
+        if identity in self.seen:
+            first = self.seen[identity]
+            if quiet_repeat and first == origin:
+                return
+            raise InputError(f"duplicate input: {origin[1]!r} is the same material as {first[1]!r} "
+                             f"({material.spec}); give each material once")
+        self.seen[identity] = origin
+        self.mats.append(material)
 
 
 def expand_inputs(inputs) -> tuple:
-    """INPUTS -> ``(materials, notes)`` (see the module docstring).
+    """INPUTS -> ``(materials, notes)`` (see the module docstring), every material validated.
+
+    A file or spec named in *inputs* is opened (the whole file validated) and any problem
+    raises a :class:`~brdfactor.errors.BRDFactorError`; files found inside a folder that
+    cannot be opened are skipped with a note. ``PATH#MEMBER`` is resolved to its canonical
+    member (``abrdf.dat#leather`` is ``abrdf.dat#5``, key ``curet-05-leather``); a material
+    named twice, by any spelling, is an error.
 
     Returns
     -------
     materials : list of Material
-        Unique keys (a clash gets ``-2``, ``-3``, ... appended).
+        Unique keys (a clash of different materials gets ``-2``, ``-3``, ... appended).
     notes : list of str
         Skipped files and why.
     """
     found = _Found()
-    for item in inputs:
+    for index, item in enumerate(inputs):
         text = os.fspath(item)
+        origin = (index, text)
+        if not text.strip():
+            raise InputError("batch: an empty INPUT (give files, folders or source specs)")
         p = Path(text)
-        if p.is_dir():
-            _add_folder(found, p)
-        elif p.is_file():
-            _add_file(found, p, True)
+        try:
+            is_dir, is_file = p.is_dir(), p.is_file()
+        except OSError as exc:  # e.g. a name too long for the file system
+            raise InputError(f"INPUT {text[:60]!r}{'...' if len(text) > 60 else ''}: "
+                             f"not a usable path or spec ({exc.strerror})") from None
+        if is_dir:
+            _add_folder(found, p, origin)
+        elif is_file:
+            _add_file(found, p, origin, explicit=True)
         else:
-            found.mats.append(_spec_material(text))
+            _add_spec(found, text, origin)
     return _unique_keys(found.mats), found.notes
 
 
-def _add_folder(found: _Found, p: Path):
+def _add_folder(found: _Found, p: Path, origin: tuple):
     """A folder: itself when its format is detected (a CURET database), else every data
     file inside (recursively, sorted; documentation files skipped with a note)."""
     try:
@@ -131,7 +169,7 @@ def _add_folder(found: _Found, p: Path):
     except BRDFactorError:
         fmt = None
     if fmt is not None:
-        _add_file(found, p, True)
+        _add_file(found, p, origin, explicit=True)
         return
     files = sorted(q for q in p.rglob("*") if q.is_file() and not q.name.startswith("."))
     before = len(found.mats)
@@ -139,52 +177,83 @@ def _add_folder(found: _Found, p: Path):
         if q.suffix.lower() in (".md", ".txt", ".json", ".csv") and q.name != "table.txt":
             found.notes.append(f"skipped {q}: documentation/metadata file")
             continue
-        _add_file(found, q, False)
+        _add_file(found, q, origin, explicit=False)
     if len(found.mats) == before:
         found.notes.append(f"{p}: no MERL / RGL / Neural-BRDF / CURET file found")
 
 
-def _add_file(found: _Found, p: Path, explicit: bool):
-    """One file (or CURET folder); *explicit* when named on the command line (then kept
-    even if unreadable: its tasks fail with the reader's message), else found in a folder."""
+def _add_file(found: _Found, p: Path, origin: tuple, explicit: bool):
+    """One file (or CURET folder), opened to validate it; *explicit* when named on the
+    command line (then any problem is an error), else found in a folder (then a note)."""
     try:
         fmt = detect_format(p)
+        if fmt.name == "curet":
+            entries = _curet_entries(p)
+        elif not explicit and fmt.name not in FOLDER_FORMATS:
+            found.notes.append(f"skipped {p}: format {fmt.name} is not one a folder is searched for "
+                               f"({', '.join(FOLDER_FORMATS)})")
+            return
+        else:
+            _validate(str(p))
+            entries = [(("file", p.resolve()), Material(safe_key(p.stem), str(p), fmt.name))]
     except BRDFactorError as exc:
         if explicit:
-            found.mats.append(Material(safe_key(p.stem), str(p), "unknown"))
-        else:
-            found.notes.append(f"skipped {p}: {exc}")
+            raise
+        found.notes.append(f"skipped {p}: {exc}")
         return
+    for identity, mat in entries:  # a folder holds table.txt and abrdf.dat: one database, once
+        found.add(identity, mat, origin, quiet_repeat=not explicit or fmt.name == "curet")
+
+
+def _curet_base(db: CURETDatabase, path: Path) -> Path:
+    data = db.folder / "abrdf.dat"
+    return data if data.is_file() else path
+
+
+def _curet_entries(p: Path) -> list:
+    """``(identity, Material)`` of every sample of the CURET database at *p* (parsed and
+    validated whole)."""
+    db = CURETDatabase(p)
+    base = _curet_base(db, p)
+    return [(("curet", db.folder.resolve(), n), Material(curet_key(n), f"{base}#{n}", "curet"))
+            for n in sorted(db.values)]
+
+
+def _add_spec(found: _Found, text: str, origin: tuple):
+    """A source spec that is no file: ``PATH#MEMBER`` (resolved to the canonical member) or
+    an analytic model / preset (``ggx:alpha=0.1``), opened to validate it."""
+    identity, mat = resolve_spec(text)
+    if identity[0] != "curet":  # a CURET database was parsed whole by resolve_spec
+        _validate(text)
+    found.add(identity, mat, origin)
+
+
+def resolve_spec(text: str) -> tuple:
+    """``(identity, Material)`` of a spec: ``PATH#MEMBER`` resolved to its canonical member
+    (``abrdf.dat#leather`` and ``abrdf.dat#5`` have one identity and the key
+    ``curet-05-leather``), a file by its resolved path, else the spec's text (a model).
+    Raises the reader's error for an unknown member; other specs are not opened here."""
+    head, _, member = text.rpartition("#")
+    path = Path(head) if head else None
+    if Path(text).exists() or path is None or not member or not path.exists():
+        if Path(text).exists():
+            p = Path(text)
+            return ("file", p.resolve()), Material(safe_key(p.stem), text, detect_format(p).name)
+        return ("spec", text.strip()), Material(safe_key(text.replace("/", "_")), text, "analytic")
+    fmt = detect_format(path)
     if fmt.name == "curet":
-        _add_curet(found, p, explicit)
-        return
-    if not explicit and fmt.name not in FOLDER_FORMATS:
-        found.notes.append(f"skipped {p}: format {fmt.name} is not one a folder is searched for "
-                           f"({', '.join(FOLDER_FORMATS)})")
-        return
-    found.mats.append(Material(safe_key(p.stem), str(p), fmt.name))
+        db = CURETDatabase(path)
+        n = sample_number(member, db.values)
+        return ("curet", db.folder.resolve(), n), Material(curet_key(n), f"{_curet_base(db, path)}#{n}", "curet")
+    names = fmt.members(path) if fmt.members is not None else []
+    canon = next((m for m in names if m.lower() == member.strip().lower()), member.strip())
+    return ("member", path.resolve(), canon), Material(safe_key(f"{path.stem}-{canon}"), f"{path}#{canon}",
+                                                       fmt.name)
 
 
-def _add_curet(found: _Found, p: Path, explicit: bool):
-    """Every sample of the CURET database at *p* (once per database folder)."""
-    folder = (p if p.is_dir() else p.parent).resolve()
-    if folder in found.curet:
-        return
-    found.curet.add(folder)
-    try:
-        found.mats.extend(_curet_materials(p))
-    except BRDFactorError as exc:
-        if explicit:  # its tasks fail with the reader's message
-            found.mats.append(Material("curet-" + safe_key(folder.name), str(p), "curet"))
-        else:
-            found.notes.append(f"skipped {p}: {exc}")
-
-
-def _spec_material(text: str) -> Material:
-    """A source spec that is no file (``ggx:alpha=0.1``, ``PATH#MEMBER``)."""
-    dataset = "curet" if "#" in text and "curet" in text.lower() else (
-        "measured" if "#" in text else "analytic")
-    return Material(safe_key(text.replace("/", "_")), text, dataset)
+def _validate(spec: str):
+    """Open *spec* once, validating it (readers check the whole file); raises its error."""
+    open_source(spec)
 
 
 def _unique_keys(mats) -> list:
@@ -228,7 +297,7 @@ def run_task(material: dict, method: str, outdir: str, options: dict) -> dict:
     t0 = time.perf_counter()
     try:
         res, model = fit_and_evaluate(open_source(mat.spec), method, seed=options.get("seed", 0),
-                                      validation=options.get("validation", 100_000),
+                                      validation=options.get("validation", VALIDATION_PAIRS),
                                       images=tuple(options.get("images", ("sphere",))),
                                       image_size=options.get("image_size", 256), k=options.get("k", 5),
                                       samples=options.get("samples"))
@@ -279,6 +348,81 @@ class BatchReport:
         return asdict(self)
 
 
+#: default of ``validation`` in batch and report: fresh random direction pairs on which the
+#: stored (8-bit) model is compared with an analytic or dense source (scattered sources are
+#: compared on K-fold held-out measurements instead); the fit's own default too
+VALIDATION_PAIRS = 100_000
+#: most fit samples or validation pairs an option may ask for (memory stays bounded)
+MAX_PAIRS = 10_000_000
+#: range of the image side (pixels)
+IMAGE_SIDE = (16, 4096)
+#: range of the number of folds of the held-out evaluation of scattered data
+FOLDS = (2, 50)
+#: a Dask scheduler address: [protocol://]host:port (host a name, IPv4 or [IPv6])
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9._-]*)"
+                      r":(\d{1,5})$")
+#: seconds to wait for a scheduler given by --scheduler
+CONNECT_TIMEOUT_S = 10
+
+
+def check_int(value, option: str, low: int, high: int, what: str = "") -> int:
+    """*value* (an int or its text) as an int within *low*..*high*, else an InputError
+    naming *option* (and *what* it counts)."""
+    if isinstance(value, bool):
+        value = str(value)
+    try:
+        v = value if isinstance(value, int) else int(str(value).strip().replace("_", ""))
+    except ValueError:
+        raise InputError(f"{option} {value!r}: expected a whole number{f' ({what})' if what else ''}") from None
+    if not low <= v <= high:
+        def num(x):
+            return f"{x:,}" if abs(x) >= 10_000 else str(x)
+        raise InputError(f"{option} {v}: must be within {num(low)}..{num(high)}{f' ({what})' if what else ''}")
+    return v
+
+
+def max_workers() -> int:
+    """The most LocalCluster workers a batch may start: 4 per CPU."""
+    return 4 * max(1, os.cpu_count() or 1)
+
+
+def check_scheduler(address) -> str | None:
+    """A syntactically valid Dask scheduler address (or None), else an InputError."""
+    if address is None:
+        return None
+    text = str(address).strip()
+    m = _ADDRESS.match(text)
+    if not m or not 1 <= int(m.group(1)) <= 65535:
+        raise InputError(f"--scheduler {address!r}: expected a Dask scheduler address "
+                         "[tcp://]HOST:PORT, e.g. tcp://127.0.0.1:8786")
+    return text
+
+
+def check_output_folder(out, marker: str, what: str) -> Path:
+    """Check that *out* can be written before anything is: an existing folder must be empty
+    or hold *marker* (a previous *what*); a new one must be creatable (probed with a
+    temporary folder in its nearest existing parent, removed at once). -> ``Path(out)``."""
+    if not str(out).strip():
+        raise InputError("-o/--out: an empty output folder name")
+    out = Path(out)
+    try:
+        if out.exists():
+            if not out.is_dir():
+                raise InputError(f"{out}: exists and is not a folder (give a new or existing folder)")
+            if any(out.iterdir()) and not (out / marker).exists():
+                raise InputError(f"{out}: a non-empty folder that holds no {what} ({marker}); "
+                                 "give a new or empty folder")
+            probe_in = out
+        else:
+            probe_in = next((q for q in out.absolute().parents if q.exists()), Path("/"))
+            if not probe_in.is_dir():
+                raise InputError(f"{out}: cannot be created, {probe_in} is not a folder")
+        tempfile.TemporaryDirectory(prefix=".brdfactor-probe-", dir=probe_in).cleanup()
+    except OSError as exc:
+        raise InputError(f"{out}: cannot write there ({exc.strerror or exc})") from None
+    return out
+
+
 @dataclass(frozen=True)
 class BatchOptions:
     """How :func:`run_batch` runs (its keyword arguments).
@@ -288,11 +432,13 @@ class BatchOptions:
     methods : str or sequence
         Method names (:data:`brdfactor.evaluation.methods.METHODS`).
     workers : int
-        LocalCluster worker processes (one thread each); 0 runs in-process.
+        LocalCluster worker processes (one thread each), 0..:func:`max_workers`; 0 runs
+        in-process.
     scheduler : str, optional
         Address of an existing Dask scheduler (then *workers* is ignored).
     images, validation, image_size, k, seed, samples
-        Passed to :func:`~brdfactor.evaluation.evaluate.fit_and_evaluate`.
+        Passed to :func:`~brdfactor.evaluation.evaluate.fit_and_evaluate`; *image_size*
+        is a side or ``(width, height)``.
     progress : bool
         A tqdm bar over the tasks.
     """
@@ -301,25 +447,52 @@ class BatchOptions:
     workers: int = 2
     scheduler: str | None = None
     images: tuple = ("sphere",)
-    validation: int = 100_000
-    image_size: int = 256
+    validation: int = VALIDATION_PAIRS
+    image_size: object = 256
     k: int = 5
     seed: int = 0
     samples: int | None = None
     progress: bool = True
 
+    def checked(self) -> "BatchOptions":
+        """These options validated (every range, the scene names, the scheduler address);
+        raises an InputError naming the command-line option. -> a normalised copy."""
+        w, h = image_shape(self.image_size)
+        for side in (w, h):
+            check_int(side, "--size", *IMAGE_SIDE, "image width and height in pixels")
+        images = tuple(dict.fromkeys(str(i).strip() for i in self.images))
+        for im in images:
+            if im not in IMAGES:
+                raise unknown_choice("image scene", im, IMAGES)
+        return replace(
+            self, images=images, image_size=w if w == h else (w, h), scheduler=check_scheduler(self.scheduler),
+            workers=check_int(self.workers, "--workers", 0, max_workers(), "LocalCluster processes; 0: in-process"),
+            validation=check_int(self.validation, "--validation", 1, MAX_PAIRS, "fresh validation pairs"),
+            k=check_int(self.k, "--folds", *FOLDS, "folds of the held-out evaluation of scattered data"),
+            seed=check_int(self.seed, "--seed", 0, 2 ** 63 - 1),
+            samples=None if self.samples is None else check_int(self.samples, "--samples", 1, MAX_PAIRS,
+                                                                 "fit pairs of the homomorphic methods"))
+
     def task_options(self) -> dict:
         """The ``options`` of :func:`run_task` (also recorded in each result)."""
+        size = self.image_size
         return {"seed": int(self.seed), "validation": int(self.validation), "images": list(self.images),
-                "image_size": int(self.image_size), "k": int(self.k), "samples": self.samples}
+                "image_size": int(size) if np.ndim(size) == 0 else [int(x) for x in size], "k": int(self.k),
+                "samples": self.samples}
 
 
 def _client(workers: int, scheduler):
+    """A Dask client: of the scheduler at *scheduler* (connection failures are an InputError)
+    or of a new LocalCluster of *workers* processes. -> ``(client, cluster or None)``."""
     require("distributed", "batch runs on Dask (pip install 'brdfactor[batch]')")
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s"), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"--scheduler {scheduler}: cannot connect ({type(exc).__name__}: "
+                             f"{str(exc).splitlines()[0] if str(exc) else 'no answer'})") from None
     cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
                            dashboard_address=":0", env=dict(_THREAD_ENV))
     return Client(cluster), cluster
@@ -328,11 +501,17 @@ def _client(workers: int, scheduler):
 def run_batch(inputs, outdir, options: BatchOptions | None = None, *, log=print, **kwargs) -> BatchReport:
     """Evaluate every method on every material of *inputs*; write OUTDIR (module doc).
 
+    Everything is checked before anything is written: the options, the methods, the
+    output folder, every input (each file opened and validated, ``PATH#MEMBER`` resolved)
+    and the Dask scheduler (connected); a failure raises a
+    :class:`~brdfactor.errors.BRDFactorError` and creates nothing.
+
     Parameters
     ----------
     inputs : list of str / PathLike
         Files, folders, CURET databases, source specs.
     outdir : PathLike
+        A new folder, an empty one, or that of an earlier batch (resumed).
     options : BatchOptions, optional
         Methods, workers, evaluation settings; its fields may also be given as keyword
         arguments (``methods=``, ``workers=``, ``scheduler=``, ``images=``,
@@ -341,18 +520,26 @@ def run_batch(inputs, outdir, options: BatchOptions | None = None, *, log=print,
     log : callable(str)
         Where notes and the summary line go.
     """
-    opts = replace(options, **kwargs) if options is not None else BatchOptions(**kwargs)
+    opts = (replace(options, **kwargs) if options is not None else BatchOptions(**kwargs)).checked()
     t0 = time.perf_counter()
-    meths = _check(inputs, opts)
+    meths = [m.name for m in parse_methods(opts.methods)]
+    out = check_output_folder(outdir, "materials.json", "brdfactor batch")
     mats, notes = _materials(inputs, log)
-    out = Path(outdir)
-    (out / "results").mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "materials.json", json.dumps([asdict(m) for m in mats], indent=1) + "\n")
     todo = [(m, meth) for m in mats for meth in meths if not is_done(out, m.key, meth)]
     skipped = len(mats) * len(meths) - len(todo)
-    log(f"batch: {len(mats)} materials × {len(meths)} methods = {len(mats) * len(meths)} tasks; "
-        f"{skipped} already done, {len(todo)} to run")
-    results = _run_tasks(todo, out, opts, log)
+    dask = bool(todo) and (int(opts.workers) > 0 or bool(opts.scheduler))
+    client, cluster = _client(opts.workers, opts.scheduler) if dask else (None, None)
+    try:
+        (out / "results").mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out / "materials.json", json.dumps([asdict(m) for m in mats], indent=1) + "\n")
+        log(f"batch: {len(mats)} materials × {len(meths)} methods = {len(mats) * len(meths)} tasks; "
+            f"{skipped} already done, {len(todo)} to run")
+        results = _run_tasks(todo, out, opts, log, client)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
     files = collect(out, mats, meths)
     failures = [r for r in results if r["status"] == "error"]
     rep = BatchReport(materials=len(mats), tasks=len(mats) * len(meths),
@@ -364,19 +551,12 @@ def run_batch(inputs, outdir, options: BatchOptions | None = None, *, log=print,
     return rep
 
 
-def _check(inputs, opts: BatchOptions) -> list:
-    """Validate the methods, image scenes and inputs; -> the method names."""
-    meths = [m.name for m in parse_methods(opts.methods)]
-    for im in opts.images:
-        if im not in IMAGES:
-            raise unknown_choice("image", im, IMAGES)
-    if not inputs:
-        raise InputError("batch: no INPUTS given")
-    return meths
-
-
 def _materials(inputs, log) -> tuple:
-    """The materials of *inputs* and the notes (logged); raises when there is none."""
+    """The materials of *inputs* (each validated) and the notes (logged); raises when there is none."""
+    if isinstance(inputs, (str, os.PathLike)):
+        inputs = [inputs]
+    if not inputs:
+        raise InputError("batch: no INPUT given (files, folders, CURET databases or source specs)")
     mats, notes = expand_inputs(inputs)
     for n in notes:
         log(f"note: {n}")
@@ -385,9 +565,9 @@ def _materials(inputs, log) -> tuple:
     return mats, notes
 
 
-def _run_tasks(todo: list, out: Path, opts: BatchOptions, log) -> list:
-    """Run the (material, method) tasks *todo*, in this process or on Dask, with a
-    progress bar; failures are reported as they come. -> the tasks' return values."""
+def _run_tasks(todo: list, out: Path, opts: BatchOptions, log, client=None) -> list:
+    """Run the (material, method) tasks *todo*, in this process or on the Dask *client*,
+    with a progress bar; failures are reported as they come. -> the tasks' return values."""
     results = []
     with progress_bar(opts.progress and bool(todo), total=len(todo), desc="batch", unit="task",
                       leave=True) as bar:
@@ -398,37 +578,31 @@ def _run_tasks(todo: list, out: Path, opts: BatchOptions, log) -> list:
                 msg = f"failed: {r['material']} / {r['method']}: {r.get('error_type')}: {r.get('error')}"
                 (bar.write if bar else log)(msg)
 
-        if todo and int(opts.workers) == 0 and not opts.scheduler:
+        if todo and client is None:
             local = {**opts.task_options(), "limit_threads": False}
             for m, meth in todo:
                 done(run_task(asdict(m), meth, str(out.resolve()), local))
         elif todo:
-            _run_on_dask(todo, out, opts, done)
+            _run_on_dask(todo, out, opts, done, client)
     return results
 
 
-def _run_on_dask(todo: list, out: Path, opts: BatchOptions, done):
-    """Submit every task to a Dask cluster; hand each result to *done* as it completes
+def _run_on_dask(todo: list, out: Path, opts: BatchOptions, done, client):
+    """Submit every task to the Dask *client*; hand each result to *done* as it completes
     (a task whose worker died is recorded like a failed task)."""
     from distributed import as_completed
 
-    client, cluster = _client(opts.workers, opts.scheduler)
-    try:
-        futs = [client.submit(run_task, asdict(m), meth, str(out.resolve()), opts.task_options(), pure=False,
-                              key=f"brdfactor-{m.key}-{meth}-{time.time_ns()}") for m, meth in todo]
-        for fut in as_completed(futs):
-            try:
-                done(fut.result())
-            except Exception as exc:  # a worker died: record it like a failed task
-                m, meth = todo[futs.index(fut)]
-                rec = {"material": m.key, "spec": m.spec, "dataset": m.dataset, "method": meth,
-                       "status": "error", "error_type": type(exc).__name__, "error": str(exc)}
-                write_text_atomic(task_paths(out, m.key, meth)["error"], json.dumps(rec, indent=1) + "\n")
-                done(rec)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    futs = [client.submit(run_task, asdict(m), meth, str(out.resolve()), opts.task_options(), pure=False,
+                          key=f"brdfactor-{m.key}-{meth}-{time.time_ns()}") for m, meth in todo]
+    for fut in as_completed(futs):
+        try:
+            done(fut.result())
+        except Exception as exc:  # a worker died: record it like a failed task
+            m, meth = todo[futs.index(fut)]
+            rec = {"material": m.key, "spec": m.spec, "dataset": m.dataset, "method": meth,
+                   "status": "error", "error_type": type(exc).__name__, "error": str(exc)}
+            write_text_atomic(task_paths(out, m.key, meth)["error"], json.dumps(rec, indent=1) + "\n")
+            done(rec)
 
 
 # ----------------------------------------------------------------------------- collect

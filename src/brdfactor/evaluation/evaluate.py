@@ -115,11 +115,19 @@ class _Stored(BRDFSource):
         return np.maximum(self.approx.eval(wi, wo, check=False, quantize=self.bits), 0.0)
 
 
-def scene(size: int):
-    """``(camera, lights)`` of the image metrics at *size* × *size* pixels."""
+def image_shape(size) -> tuple:
+    """``(width, height)`` of an image size given as a side (int) or ``(width, height)``."""
+    if isinstance(size, (tuple, list)):
+        return int(size[0]), int(size[1])
+    return int(size), int(size)
+
+
+def scene(size):
+    """``(camera, lights)`` of the image metrics at *size* (a side, or ``(width, height)``)."""
     az, el, dist, fov = np.radians(CAMERA[0]), np.radians(CAMERA[1]), CAMERA[2], CAMERA[3]
     eye = dist * np.array([np.cos(el) * np.sin(az), np.sin(el), np.cos(el) * np.cos(az)])
-    cam = Camera(eye=eye, width=int(size), height=int(size), fov_y=fov)
+    w, h = image_shape(size)
+    cam = Camera(eye=eye, width=w, height=h, fov_y=fov)
     lights = [Light("directional", np.array(d), np.array(i)) for d, i in LIGHTS]
     return cam, lights
 
@@ -132,7 +140,7 @@ def gbuffer(name: str, size: int):
     ``gbuffer`` is None (and ``note`` says why) when the scene cannot be made here."""
     if name not in IMAGES:
         raise unknown_choice("image", name, IMAGES)
-    key = (name, int(size))
+    key = (name, image_shape(size))
     if key in _GBUFFERS:
         return _GBUFFERS[key]
     cam, _ = scene(size)
@@ -179,7 +187,8 @@ def image_metrics(source, approx, images=("sphere",), size: int = 256, bits=None
         m = compare(ref, test, ref_hdr, test_hdr, gb.mask)
         out[name] = {"psnr": m.get("psnr_masked", m["psnr"]), "flip": m.get("flip_masked", m["flip"]),
                      "psnr_hdr": m.get("psnr_hdr"), "rel_error_mean": m.get("rel_error_mean"),
-                     "rel_error_p99": m.get("rel_error_p99"), "size": int(size), "note": note,
+                     "rel_error_p99": m.get("rel_error_p99"),
+                     "size": int(size) if np.ndim(size) == 0 else list(image_shape(size)), "note": note,
                      "time_s": time.perf_counter() - t0}
     return out
 

@@ -18,6 +18,8 @@ The factor maps themselves are drawn by :func:`brdfactor.plot.factors.plot_facto
 """
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 
 from .._io import atomic_path
@@ -162,7 +164,20 @@ def plot_sweeps(lam_values, lam_errors, resolutions, res_errors, path=None, *, l
     return fig
 
 
-def plot_renders(exact, rows, path=None, *, title: str | None = None, label: str = "exact"):
+def mask_box(mask, margin: float = 0.04) -> tuple:
+    """``(rows, cols)`` slices of the bounding box of the covered pixels of *mask*
+    (``(H, W)`` bool), grown by *margin* of the image's larger side; the whole image when
+    nothing is covered."""
+    m = np.asarray(mask, dtype=bool)
+    if not m.any():
+        return slice(None), slice(None)
+    ys, xs = np.nonzero(m)
+    pad = int(round(margin * max(m.shape)))
+    return (slice(max(int(ys.min()) - pad, 0), min(int(ys.max()) + pad + 1, m.shape[0])),
+            slice(max(int(xs.min()) - pad, 0), min(int(xs.max()) + pad + 1, m.shape[1])))
+
+
+def plot_renders(exact, rows, path=None, *, title: str | None = None, label: str = "exact", crop=None):
     """A grid of rendered comparisons: a row per method, exact | method | ꟻLIP error.
 
     Parameters
@@ -173,14 +188,24 @@ def plot_renders(exact, rows, path=None, *, title: str | None = None, label: str
         ``metrics`` may hold ``psnr`` and ``flip`` (shown in the row's title).
     label : str
         Title of the reference column.
+    crop : (H, W) bool array, optional
+        Coverage mask: every image is cropped to its bounding box (:func:`mask_box`), so
+        a slim object such as the Venus fills its panels.
+
+    Panels are sized from the images (about one figure pixel per image pixel, each panel
+    2.4 to 6 inches high), keeping their aspect ratio.
     """
     plt = _plt()
+    box = mask_box(crop) if crop is not None else (slice(None), slice(None))
+    h, w = np.asarray(exact)[box].shape[:2]
+    ph = float(np.clip(h / 100.0, 2.4, 6.0))
+    pw = ph * w / max(h, 1)
     n = max(len(rows), 1)
-    fig, axes = plt.subplots(n, 3, figsize=(7.5, 2.6 * n), squeeze=False)
+    fig, axes = plt.subplots(n, 3, figsize=(3 * pw + 0.9, n * (ph + 0.45) + 0.5), squeeze=False)
     for r, (name, img, err, m) in enumerate(rows):
         for c, (im, heading) in enumerate(((exact, label), (img, name), (err, "ꟻLIP error (0…1)"))):
             ax = axes[r, c]
-            im = np.asarray(im)
+            im = np.asarray(im)[box]
             ax.imshow(im if im.dtype == np.uint8 else np.clip(im, 0, 1), interpolation="nearest")
             ax.set_xticks([])
             ax.set_yticks([])
@@ -191,7 +216,8 @@ def plot_renders(exact, rows, path=None, *, title: str | None = None, label: str
         if m.get("flip") is not None:
             parts.append(f"ꟻLIP {m['flip']:.4f}")
         axes[r, 0].set_ylabel(name + ("\n" + ", ".join(parts) if parts else ""), fontsize=8)
-    fig.suptitle(title or "rendered comparison", fontsize=10)
+    wrap = max(int(fig.get_figwidth() * 13), 30)  # characters per title line at 10 pt
+    fig.suptitle("\n".join(textwrap.wrap(title or "rendered comparison", wrap)), fontsize=10)
     fig.tight_layout()
     if path is not None:
         _save(fig, path)

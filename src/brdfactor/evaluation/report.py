@@ -52,17 +52,22 @@ from .._progress import progress_bar
 from ..errors import BRDFactorError, InputError
 from ..factor.fit import fit
 from ..factor.model import FactoredBRDF
-from ..plot.factors import plot_factor_maps
+from ..plot.factors import alpha_swatch, plot_factor_maps
 from ..registry import open_source
 from ..render.images import heatmap
 from ..render.metrics import flip, psnr
 from ..render.reference import shade_gbuffer
 from . import figures
-from .evaluate import _Stored, cross_validated_evaluate, evaluate, gbuffer, is_scattered, scene, stored_8bit
+from .batch import IMAGE_SIDE, MAX_PAIRS, VALIDATION_PAIRS, check_int, check_output_folder, resolve_spec
+from .evaluate import (_Stored, cross_validated_evaluate, evaluate, gbuffer, image_shape, is_scattered, scene,
+                       stored_8bit)
 from .methods import parse_methods
 
 #: the methods of a report when none are named
-REPORT_METHODS = ("paper", "svd1", "normalized")
+REPORT_METHODS = ("paper", "best", "svd1", "normalized")
+#: the Venus is rendered at this multiple of the image size and its figure cropped to the
+#: statue (a slim figure covers ~12 % of the sphere's frame)
+VENUS_SCALE = 2
 #: λ sweep of the homomorphic fit
 LAMS = (0.001, 0.01, 0.1, 1.0, 10.0)
 #: resolution sweep of the homomorphic fit
@@ -161,8 +166,8 @@ class ReportOptions:
     ----------
     methods : str or list, optional
         Method names of :mod:`.methods` (default :data:`REPORT_METHODS`).
-    size : int
-        Side of the rendered images (pixels), 16..4096.
+    size : int or (width, height)
+        Size of the rendered images (pixels), each side 16..4096.
     gpu : bool
         Also render the Venus mesh when a GPU adapter exists.
     seed : int
@@ -171,7 +176,9 @@ class ReportOptions:
         Random pairs of the homomorphic fits of analytic / dense sources (None: the
         methods' own default, 200 000; the sweeps then use 50 000).
     validation : int
-        Fresh validation pairs.
+        Fresh random direction pairs on which each stored model is compared with an
+        analytic or dense source (:data:`~.batch.VALIDATION_PAIRS`, as ``batch`` and
+        ``fit``); scattered sources are compared on K-fold held-out measurements.
     lams, resolutions : sequences
         The sweeps of the homomorphic fit; ``do_sweeps=False`` skips them.
     progress : bool
@@ -179,15 +186,31 @@ class ReportOptions:
     """
 
     methods: object = None
-    size: int = 256
+    size: object = 256
     gpu: bool = True
     seed: int = 0
     samples: int | None = 50_000
-    validation: int = 20_000
+    validation: int = VALIDATION_PAIRS
     lams: tuple = LAMS
     resolutions: tuple = RESOLUTIONS
     do_sweeps: bool = True
     progress: bool = True
+
+    def checked(self) -> "ReportOptions":
+        """These options validated (InputError naming the command-line option); a copy with
+        ``size`` as ``(width, height)``."""
+        w, h = image_shape(self.size)
+        for side in (w, h):
+            check_int(side, "--size", *IMAGE_SIDE, "image width and height in pixels")
+        lams = tuple(float(x) for x in self.lams)
+        if not all(np.isfinite(x) and x >= 0 for x in lams):
+            raise InputError(f"report: the λ sweep must be finite values >= 0, got {self.lams}")
+        res = tuple(check_int(r, "report: sweep resolution", 2, 256) for r in self.resolutions)
+        return replace(self, size=(w, h), lams=lams, resolutions=res,
+                       seed=check_int(self.seed, "--seed", 0, 2 ** 63 - 1),
+                       validation=check_int(self.validation, "--validation", 1, MAX_PAIRS, "fresh validation pairs"),
+                       samples=None if self.samples is None else check_int(
+                           self.samples, "--samples", 1, MAX_PAIRS, "fit pairs of the homomorphic methods"))
 
 
 @dataclass(frozen=True)
@@ -197,10 +220,10 @@ class _Plan:
     options: ReportOptions
     methods: list
     sources: list  # (spec, BRDFSource)
-    size: int
+    size: tuple  # (width, height)
     camera: object
     lights: list
-    scenes: list  # (scene name, G-buffer, note)
+    scenes: list  # (scene name, G-buffer, note, camera)
     venus_note: str
 
 
@@ -237,7 +260,7 @@ def build_report(sources, out, options: ReportOptions | None = None, **kwargs) -
         ``index`` (path), ``materials`` (per material: metrics of each method, images),
         ``provenance``, ``total_s``.
     """
-    opts = replace(options, **kwargs) if options is not None else ReportOptions(**kwargs)
+    opts = (replace(options, **kwargs) if options is not None else ReportOptions(**kwargs)).checked()
     t_all = time.perf_counter()
     out, plan = _plan(sources, out, opts)
     prov = provenance(_settings(sources, plan))
@@ -247,33 +270,48 @@ def build_report(sources, out, options: ReportOptions | None = None, **kwargs) -
 
 
 def _plan(sources, out, opts: ReportOptions):
-    """Check the arguments and open every source (a bad spec fails before anything is
-    written); set up the camera, lights and G-buffers. -> ``(out, _Plan)``."""
+    """Check the arguments and the output folder, and open every source (a bad spec fails
+    before anything is written; a material named twice is an error); set up the cameras,
+    lights and G-buffers. -> ``(out, _Plan)``."""
+    if isinstance(sources, (str, os.PathLike)):
+        sources = [sources]
     if not sources:
-        raise InputError("report: no source given")
-    if not 16 <= int(opts.size) <= 4096:
-        raise InputError(f"report: image size must be within 16..4096, got {opts.size}")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: exists and is not a folder")
+        raise InputError("report: no SOURCE given (file, PATH#MEMBER, preset or MODEL:param=value,...)")
+    meths = parse_methods(REPORT_METHODS if opts.methods is None else opts.methods)
+    out = check_output_folder(out, "report.json", "brdfactor report")
     srcs = [open_source(s) for s in sources]
-    meths = parse_methods(opts.methods if opts.methods else REPORT_METHODS)
-    size = int(opts.size)
+    _check_distinct(sources)
+    size = opts.size
     cam, lights = scene(size)
-    scenes = [("sphere", *gbuffer("sphere", size))]
+    scenes = [("sphere", *gbuffer("sphere", size), cam)]
     venus_note = "not rendered (--no-gpu)"
     if opts.gpu:
-        gb, venus_note = gbuffer("venus", size)
+        vsize = tuple(VENUS_SCALE * x for x in size)
+        gb, venus_note = gbuffer("venus", vsize)
         if gb is not None:
-            scenes.append(("venus", gb, venus_note))
+            venus_note += f", {vsize[0]}×{vsize[1]} pixels, shown cropped to the statue"
+            scenes.append(("venus", gb, venus_note, scene(vsize)[0]))
     return out, _Plan(opts, meths, list(zip(sources, srcs)), size, cam, lights, scenes, venus_note)
+
+
+def _check_distinct(sources):
+    """Refuse a material given twice, by any spelling (``abrdf.dat#5``, ``abrdf.dat#leather``)."""
+    seen = {}
+    for s in sources:
+        if not isinstance(s, (str, os.PathLike)):
+            continue
+        identity, mat = resolve_spec(os.fspath(s))
+        if identity in seen:
+            raise InputError(f"duplicate source: {os.fspath(s)!r} is the same material as {seen[identity]!r} "
+                             f"({mat.spec}); give each material once")
+        seen[identity] = os.fspath(s)
 
 
 def _settings(sources, plan: _Plan) -> dict:
     """The report's settings, as the provenance table shows them."""
     o = plan.options
     return {"sources": ", ".join(map(str, sources)), "methods": ", ".join(m.name for m in plan.methods),
-            "image size": f"{plan.size}×{plan.size}", "seed": o.seed,
+            "image size": f"{plan.size[0]}×{plan.size[1]}", "seed": o.seed,
             "fit samples (homomorphic)": "method default" if o.samples is None else f"{o.samples:,}",
             "validation pairs": f"{o.validation:,}", "Venus": plan.venus_note}
 
@@ -281,8 +319,11 @@ def _settings(sources, plan: _Plan) -> dict:
 def _build(plan: _Plan, out: Path, prov: dict, t_all: float) -> list:
     """Every material's figures and record, built in a temporary folder beside *out*,
     then published (:func:`_publish`). -> the materials' records."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.report-", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.report-", dir=out.parent))
+    except OSError as exc:
+        raise InputError(f"{out}: cannot write there ({exc.strerror or exc})") from None
     materials = []
     try:
         with progress_bar(plan.options.progress, total=len(plan.sources) * len(STEPS), desc="report",
@@ -335,6 +376,9 @@ def _stage_metrics(plan: _Plan, work: _Work):
             "cos_rmse": r.get("cos_rmse"), "max_rel": r.get("max_rel"),
             "rel_rms_float": r.get("rel_rms_float"), "storage_bytes": r.get("storage_bytes"),
             "fit_s": r.get("fit_time_s")}
+        fac = work.approxs[m.name]
+        if isinstance(fac, FactoredBRDF):
+            work.mat["methods"][m.name]["alpha"] = [float(a) for a in np.asarray(fac.alpha).reshape(-1)]
     work.mat["validation"] = work.results[plan.methods[0].name]["validation"].get("kind", "")
 
 
@@ -376,15 +420,16 @@ def _stage_sweeps(plan: _Plan, work: _Work):
 
 def _stage_renders(plan: _Plan, work: _Work):
     """Exact | approximation | ꟻLIP renders of every scene, and their PSNR and ꟻLIP."""
-    for scene_name, gb, note in plan.scenes:
-        ex, rows = render_rows(gb, plan.camera, plan.lights, work.src, work.approxs)
+    for scene_name, gb, note, cam in plan.scenes:
+        ex, rows = render_rows(gb, cam, plan.lights, work.src, work.approxs)
         suffix = "" if scene_name == "sphere" else f"_{scene_name}"
         for name, _im, _e, mm in rows:
             work.mat["methods"][name]["psnr" + suffix] = mm["psnr"]
             work.mat["methods"][name]["flip" + suffix] = mm["flip"]
         p = f"img/{work.slug}-{scene_name}.png"
         figures.plot_renders(ex, rows, work.tmp / p, title=f"{work.src.name} — {note}",
-                             label=figures.reference_label(work.src))
+                             label=figures.reference_label(work.src),
+                             crop=gb.mask if scene_name == "venus" else None)
         work.mat["images"][scene_name] = p
 
 
@@ -421,6 +466,8 @@ table{border-collapse:collapse;margin:.6em 0;font-size:.92em}
 th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}th{background:#f3f3f3}
 td:first-child,th:first-child{text-align:left}
 td.best{background:#d8f0d0;font-weight:bold}
+td.alpha{text-align:left;white-space:nowrap}
+.swatch{display:inline-block;width:1.6em;height:1.1em;border:1px solid #777;vertical-align:middle;margin-right:.4em}
 table.prov td{text-align:left}table.prov td:first-child{color:#555;white-space:nowrap}
 img{max-width:100%;height:auto;border:1px solid #eee}
 .note{color:#555;font-size:.92em}
@@ -429,18 +476,22 @@ nav a{margin-right:1em}
 
 HOW_TO_READ = (
     "Each material is fitted by every method at (about) equal storage. <b>Factor maps</b>: "
-    "the textures p′, q′ of the homomorphic fit, each divided by its maximum (white = 1), "
-    "with the hemisphere's outline; α holds the scale (the 2001 paper's results figure). "
+    "the textures p′, q′ of the homomorphic fit, each divided by its maximum over the hemisphere "
+    "(the texels inside the red outline, the only ones directions above the horizon look up; white = 1), "
+    "with the hemisphere's outline; α holds the scale (the 2001 paper's results figure), shown as a "
+    "colour swatch (α divided by its largest channel) beside its RGB values, also in the table. "
     "<b>Slices</b>: the BRDF's luminance against the outgoing angle θo in the plane of "
     "incidence (the mirror direction at θo = θi, grey line), log scale — the exact "
     "BRDF in black. <b>Sweeps</b>: validation error of the homomorphic fit as the smoothness "
     "λ and the texture resolution change. <b>Renders</b>: the exact BRDF, the approximation "
     "(8-bit textures in each model's storage, as a GPU samples them) and the per-pixel ꟻLIP error (black = none, "
-    "white = 1), on a ray-traced sphere and, where a GPU adapter exists, on the Venus mesh. "
+    "white = 1), on a ray-traced sphere and, where a GPU adapter exists, on the Venus mesh "
+    f"(rendered at {VENUS_SCALE}× the image size and cropped to the statue). "
     "<b>Table</b>: relative RMS, RMS of log f and cosine-weighted RMS (sr⁻¹) of the stored "
     "(8-bit) approximation on the validation set named under each material (fresh random "
     "direction pairs, or held-out measurements for scattered data); PSNR and ꟻLIP over the "
-    "sphere's pixels; texture bytes at 8 bits per channel; fit time. The best value of each "
+    "sphere's pixels; texture bytes at 8 bits per channel; fit time; α of the homomorphic fits. "
+    "The best value of each "
     "column is highlighted (lowest, highest for PSNR).")
 
 
@@ -482,9 +533,22 @@ def metrics_table(methods: dict) -> str:
             hit = key in best and v is not None and np.isfinite(float(v)) and float(v) == best[key]
             cls = ' class="best"' if hit else ""
             cells.append(f"<td{cls}>{_fmt(v, fmt)}</td>")
+        cells.append(f'<td class="alpha">{alpha_cell(m.get("alpha"))}</td>')
         rows.append(f'<tr><td title="{_esc(m.get("description", ""))}">{_esc(name)}</td>{"".join(cells)}</tr>')
-    return (f'<table class="metrics"><thead><tr><th>method</th>{head}</tr></thead>'
+    return (f'<table class="metrics"><thead><tr><th>method</th>{head}<th>α (RGB)</th></tr></thead>'
             f'<tbody>{"".join(rows)}</tbody></table>')
+
+
+def alpha_cell(alpha) -> str:
+    """HTML of α: a colour swatch (:func:`brdfactor.plot.factors.alpha_swatch`) and its
+    values; "—" for a method without α (the separable baselines)."""
+    if alpha is None:
+        return "—"
+    rgb = alpha_swatch(alpha)
+    hexc = "#" + "".join(f"{int(round(255 * float(np.clip(c, 0, 1)))):02x}" for c in rgb)
+    vals = " / ".join(f"{float(a):.4g}" for a in alpha)
+    return (f'<span class="swatch" style="background:{hexc}" title="α = {_esc(vals)}"></span>'
+            f"{_esc(vals)}")
 
 
 def _figure(mat, key, heading, alt):

@@ -74,23 +74,52 @@ _BY_SLUG = {slug(v): k for k, v in SAMPLE_NAMES.items()} | ALIASES
 
 
 def sample_number(member: str, available=None) -> int:
-    """Sample number of *member* (a number, ``sample05``, or a CURET name)."""
-    key = slug(member)
+    """Sample number of *member* (a positive number, ``sample05``, or a CURET name).
+
+    A signed or non-integer number (``-1``, ``+5``, ``1.5``, ``1e3``) is refused, never
+    read as another sample (the ``-`` of ``-1`` is not a word separator).
+    """
+    raw = str(member).strip().strip("'\"").strip()
+    if re.fullmatch(r"[+\-]\s*\d+", raw) or re.fullmatch(r"[+\-]?\d*\.\d*(e[+\-]?\d+)?|[+\-]?\d+e[+\-]?\d+",
+                                                     raw, re.IGNORECASE):
+        raise SpecError(f"CURET sample {member!r} is not a sample number (a positive integer); "
+                        f"valid choices: {_choices(available)}")
+    key = slug(raw)
     m = re.fullmatch(r"(?:sample_?)?0*(\d+)", key)
-    if m:
+    if m and len(m.group(1)) <= 6:
         num = int(m.group(1))
     elif key in _BY_SLUG:
         num = _BY_SLUG[key]
     else:
-        raise SpecError(f"unknown CURET sample {member!r}; valid choices: {_choices(available)}")
+        raise SpecError(f"unknown CURET sample {_short(member)}; valid choices: {_choices(available)}")
     if available is not None and num not in available:
         raise SpecError(f"CURET sample {num} is not in this file; valid choices: {_choices(available)}")
     return num
 
 
+def _short(member) -> str:
+    text = str(member)
+    return repr(text) if len(text) <= 60 else f"{text[:40]!r}... ({len(text)} characters)"
+
+
+def _ranges(nums) -> str:
+    """``[1, 2, 3, 5]`` -> ``"1-3, 5"``."""
+    out, nums = [], sorted(nums)
+    i = 0
+    while i < len(nums):
+        j = i
+        while j + 1 < len(nums) and nums[j + 1] == nums[j] + 1:
+            j += 1
+        out.append(str(nums[i]) if i == j else f"{nums[i]}-{nums[j]}")
+        i = j + 1
+    return ", ".join(out)
+
+
 def _choices(available) -> str:
+    """``"1-61: 1 (felt), 2 (polyester), ..."``: the range of numbers, then each with its name."""
     nums = sorted(available) if available is not None else sorted(SAMPLE_NAMES)
-    return ", ".join(f"{n} ({slug(SAMPLE_NAMES[n])})" if n in SAMPLE_NAMES else str(n) for n in nums)
+    return f"{_ranges(nums)}: " + ", ".join(
+        f"{n} ({slug(SAMPLE_NAMES[n])})" if n in SAMPLE_NAMES else str(n) for n in nums)
 
 
 # -- parsing --------------------------------------------------------------------------
@@ -181,6 +210,9 @@ class CURETDatabase:
         folder = _folder(path)
         table = folder / "table.txt"
         if not table.is_file():
+            if path.is_file():
+                raise FileFormatError(path, "no table.txt (the CURET direction table) beside it, "
+                                            "so not readable as a CURET data file")
             raise FileFormatError(folder, "no table.txt (the CURET direction table) in this folder")
         self.folder = folder
         self.wi, self.wo = read_table(table)

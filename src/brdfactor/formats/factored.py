@@ -26,6 +26,7 @@ FORMATS = [Format(
     description="brdfactor factor file: layout, maps, α and textures of a factored BRDF",
     extensions=(".bfac",),
     sniff=_sniff,
+    magic=(MAGIC,),
     open=_open,
     priority=20,
     reference="McCool, Ang & Ahmad, Homomorphic Factorization of BRDFs for High-Performance "

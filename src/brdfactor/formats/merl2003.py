@@ -66,7 +66,7 @@ from .._progress import progress_iter
 from ..base.source import BRDFSource, SampleSet
 from ..directions import merl_grid
 from ..errors import FileFormatError, InputError, unknown_choice
-from ..registry import Format
+from ..registry import Format, FormatOption
 
 N_TH, N_TD, N_PD = 90, 90, 180
 N_CELLS = N_TH * N_TD * N_PD            # 1 458 000
@@ -398,8 +398,8 @@ def _sniff(path: Path, head: bytes) -> bool:
     return head[:12] in (HEADER, HEADER_BE) or path.suffix.lower() == ".binary"
 
 
-def _open(path: Path, member):
-    return read_merl(path)
+def _open(path: Path, member, lookup: str = "trilinear"):
+    return read_merl(path, interpolation=lookup)
 
 
 FORMATS = [Format(
@@ -408,6 +408,11 @@ FORMATS = [Format(
     extensions=(".binary",),
     sniff=_sniff,
     open=_open,
+    options={"lookup": FormatOption(INTERPOLATIONS, "trilinear",
+                                    "table lookup: trilinear (interpolated between bin centres, "
+                                    "continuous) or nearest (the bin holding the point, as MERL's "
+                                    "BRDFRead.cpp)")},
+    magic=(HEADER, HEADER_BE),
     reference="Matusik, Pfister, Brand, McMillan, A Data-Driven Reflectance Model, SIGGRAPH 2003",
 )]
 

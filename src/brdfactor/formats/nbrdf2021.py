@@ -62,7 +62,7 @@ from .._optional import require
 from .._threads import blas_threads
 from ..base.source import BRDFSource
 from ..errors import FileFormatError, InputError, unknown_choice
-from ..registry import Format
+from ..registry import Format, FormatOption
 
 HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 #: (dataset path, shape) of every weight, in network order
@@ -238,8 +238,8 @@ def _sniff(path: Path, head: bytes) -> bool:
         return False
 
 
-def _open(path: Path, member):
-    return NeuralBRDF.from_file(path)
+def _open(path: Path, member, phi_d: str = "symmetric"):
+    return NeuralBRDF.from_file(path, phi_d=phi_d)
 
 
 FORMATS = [Format(
@@ -249,6 +249,12 @@ FORMATS = [Format(
     sniff=_sniff,
     open=_open,
     priority=10,
+    options={"phi_d": FormatOption(MODES, "symmetric",
+                                   "how phi_d enters the network: symmetric (averaged over the two "
+                                   "MERL-equivalent configurations, reciprocal), fold (folded into "
+                                   "[0, pi) as MERL's lookup), raw (the authors' exact evaluation, "
+                                   "not reciprocal)")},
+    magic=(HDF5_MAGIC,),
     reference="Sztrajman, Rainer, Ritschel & Weyrich, Neural BRDF Representation and "
               "Importance Sampling, CGF 2021",
 )]

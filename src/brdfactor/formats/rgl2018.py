@@ -345,6 +345,7 @@ FORMATS = [Format(
     description="RGL/EPFL material database, RGB .bsdf tensor files (Dupuy & Jakob 2018)",
     extensions=(".bsdf",),
     sniff=_sniff,
+    magic=(_tensor_file.MAGIC,),
     open=_open,
     reference="J. Dupuy, W. Jakob, An Adaptive Parameterization for Efficient Material "
               "Acquisition and Rendering, ACM TOG 37(6), 2018",

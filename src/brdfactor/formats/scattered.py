@@ -49,6 +49,7 @@ zero values are kept and flagged invalid in the validity mask (:class:`SampleSet
 """
 from __future__ import annotations
 
+import functools
 import re
 import zipfile
 from dataclasses import dataclass, field
@@ -81,6 +82,9 @@ class ScatteredSource(BRDFSource):
     """
 
     measured = True
+    #: eval between the measurements is an interpolant, not a measurement: fits validate
+    #: on held-out measurements instead (:attr:`BRDFSource.interpolates`)
+    interpolates = True
 
     def __init__(self, samples: SampleSet, name: str = "scattered", *, reciprocal: bool = True,
                  isotropic: bool = False, k: int = 8, power: float = 2.0, path=None):
@@ -89,9 +93,15 @@ class ScatteredSource(BRDFSource):
         self.reciprocal = bool(reciprocal)
         self.isotropic = bool(isotropic)
         self.path = None if path is None else str(path)
-        self.interpolant = ScatteredInterpolant(samples.wi, samples.wo, samples.f, samples.valid,
-                                                reciprocal=self.reciprocal, isotropic=self.isotropic,
-                                                k=k, power=power)
+        self._interp_params = {"k": k, "power": power}
+
+    @functools.cached_property
+    def interpolant(self) -> ScatteredInterpolant:
+        """The interpolant of :meth:`eval`, built when something first needs it (a k-d
+        tree over every measurement: seconds for millions of them; a fit never needs it)."""
+        s = self._samples
+        return ScatteredInterpolant(s.wi, s.wo, s.f, s.valid, reciprocal=self.reciprocal, isotropic=self.isotropic,
+                                    **self._interp_params)
 
     def _eval(self, wi, wo):
         return self.interpolant(wi, wo)
@@ -426,7 +436,7 @@ FORMATS = [
     Format(name="samples-npz",
            description="scattered measurements, .npz with wi, wo, f (N,3)/(N,), optional weight",
            extensions=(".npz",), sniff=_sniff_npz, open=lambda path, member: read_npz(path),
-           priority=1, reference="brdfactor scattered-sample layout"),
+           priority=1, magic=(b"PK\x03\x04", b"PK\x05\x06"), reference="brdfactor scattered-sample layout"),
     Format(name="samples-csv",
            description="scattered measurements, CSV theta_i,phi_i,theta_o,phi_o[,unit],f or r,g,b",
            extensions=(".csv",), sniff=_sniff_csv, open=lambda path, member: read_csv(path),

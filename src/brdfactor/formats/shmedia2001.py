@@ -66,7 +66,7 @@ from ..factor.layout import Layout
 from ..factor.maps import ParabolicMap
 from ..factor.model import FactoredBRDF
 from ..factor.texture import sample_texture
-from ..registry import Format
+from ..registry import Format, FormatOption
 
 #: layout of a specular-only (flag 2) material: one h-map
 SPECULAR_LAYOUT = Layout("s", (("h", 0),), ("s",))
@@ -283,8 +283,8 @@ def _sniff(path: Path, head: bytes) -> bool:
             and _looks_like_txt(path, head[:512]))
 
 
-def _open(path: Path, member):
-    return open_shmedia(path, member)
+def _open(path: Path, member, sh_frame: str = "no"):
+    return open_shmedia(path, member, sh_frame=sh_frame == "yes")
 
 
 FORMATS = [Format(
@@ -296,6 +296,9 @@ FORMATS = [Format(
     open=_open,
     members=members,
     priority=5,
+    options={"sh_frame": FormatOption(("no", "yes"), "no",
+                                      "yes: flip the texture rows as the Sh demo does (reproduces it "
+                                      "exactly); no: brdfactor's frame")},
     reference="McCool, Ang & Ahmad, Homomorphic Factorization of BRDFs for High-Performance "
               "Rendering, SIGGRAPH 2001 (Sh media, University of Waterloo CGL)",
 )]

@@ -1,8 +1,9 @@
 r"""The factor-maps figure, after the 2001 paper's results figure.
 
 For each texture of a :class:`~brdfactor.factor.FactoredBRDF` the map is shown
-enlarged (nearest-neighbour, as texels), normalised so its maximum is white
-(p′, q′ in the paper's notation: the textures divided by their maxima), with the
+enlarged (nearest-neighbour, as texels), normalised so its maximum over the hemisphere
+(the texels inside the outline, :func:`hemisphere_texels`) is white (p′, q′ in the
+paper's notation: the textures divided by their maxima), with the
 hemisphere's outline drawn on it; beside them a swatch of the colour α and its
 values. Texels outside the outline are never looked up by directions above the
 horizon (they are only seen through bilinear filtering at the edge).
@@ -17,17 +18,42 @@ from .._io import atomic_path
 from .._optional import require
 
 
-def texture_image(tex: np.ndarray, scale: int = 8, log: bool = False) -> np.ndarray:
+def hemisphere_texels(hmap, shape) -> np.ndarray:
+    """``(H, W)`` bool: the texels of an ``H×W`` texture of map *hmap* whose centres lie
+    inside the hemisphere's outline (the disc of radius ``shrink/2`` of the parabolic and
+    orthographic maps, the square of side ``shrink`` of the others): the texels that
+    directions above the horizon look up."""
+    h, w = int(shape[0]), int(shape[1])
+    t, s = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w, indexing="ij")
+    shrink = float(getattr(hmap, "shrink", 1.0))
+    if getattr(hmap, "map_name", "") in ("parabolic", "orthographic"):
+        return (s - 0.5) ** 2 + (t - 0.5) ** 2 <= (0.5 * shrink) ** 2
+    return (np.abs(s - 0.5) <= 0.5 * shrink) & (np.abs(t - 0.5) <= 0.5 * shrink)
+
+
+def texture_image(tex: np.ndarray, scale: int = 8, log: bool = False, mask=None) -> np.ndarray:
     """An ``(H·scale, W·scale, 3)`` float image of a texture in [0, 1], row 0 at the top.
 
+    The texture is divided by its maximum over *mask* (``(H, W)`` bool, e.g.
+    :func:`hemisphere_texels`; default every texel), so texels that are never looked up
+    cannot darken the valid region; values above that maximum are clipped to 1 (white).
     ``log=True`` shows log values (1/256 .. 1 mapped to 0 .. 1), which reveals the
     dynamic range of specular factors.
     """
     t = np.asarray(tex, dtype=np.float64)
-    t = t / max(t.max(), 1e-300)
+    region = t if mask is None or not np.any(mask) else t[np.asarray(mask, dtype=bool)]
+    t = np.clip(t / max(float(region.max()), 1e-300), 0.0, 1.0)
     if log:
         t = np.clip(1.0 + np.log2(np.maximum(t, 2.0 ** -8)) / 8.0, 0.0, 1.0)
     return np.repeat(np.repeat(t, scale, axis=0), scale, axis=1)
+
+
+def alpha_swatch(alpha) -> np.ndarray:
+    """The colour of α as a display RGB triple in [0, 1]: α divided by its largest channel,
+    sRGB-encoded (so the swatch shows the hue and saturation of the scale)."""
+    a = np.maximum(np.asarray(alpha, dtype=np.float64).reshape(-1)[:3], 0.0)
+    a = a / max(float(a.max()), 1e-300)
+    return np.where(a <= 0.0031308, 12.92 * a, 1.055 * np.power(a, 1 / 2.4) - 0.055)
 
 
 def save_texture_pngs(fac, directory, scale: int = 8) -> list:
@@ -36,8 +62,9 @@ def save_texture_pngs(fac, directory, scale: int = 8) -> list:
     from PIL import Image
 
     paths = []
-    for name, tex in zip(fac.layout.texture_names, fac.textures):
-        img = (np.clip(texture_image(tex, scale), 0, 1) * 255 + 0.5).astype(np.uint8)
+    for name, tex, m in zip(fac.layout.texture_names, fac.textures, fac.maps):
+        img = (np.clip(texture_image(tex, scale, mask=hemisphere_texels(m, tex.shape)), 0, 1) * 255
+               + 0.5).astype(np.uint8)
         p = Path(directory) / f"{name}.png"
         with atomic_path(p) as tmp:
             Image.fromarray(img).save(tmp, format="PNG")
@@ -67,7 +94,8 @@ def plot_factor_maps(fac, path=None, *, title: str | None = None, log: bool = Fa
     for k, (name, tex, m) in enumerate(zip(fac.layout.texture_names, fac.textures, fac.maps)):
         ax = axes[k]
         h, w = tex.shape[:2]
-        ax.imshow(texture_image(tex, 1, log), interpolation="nearest", extent=(0, 1, 1, 0))
+        ax.imshow(texture_image(tex, 1, log, mask=hemisphere_texels(m, tex.shape)), interpolation="nearest",
+                  extent=(0, 1, 1, 0))
         # outline of the upper hemisphere in (s, t)
         if m.map_name in ("parabolic", "orthographic"):
             ax.add_patch(Circle((0.5, 0.5), 0.5 * m.shrink, fill=False, color="tab:red", lw=0.8))
@@ -82,7 +110,7 @@ def plot_factor_maps(fac, path=None, *, title: str | None = None, log: bool = Fa
         ax.set_yticks([0, 0.5, 1])
     ax = axes[-1]
     a = np.asarray(fac.alpha)
-    ax.imshow((a / a.max())[None, None, :], extent=(0, 1, 0, 1))
+    ax.imshow(alpha_swatch(a)[None, None, :], extent=(0, 1, 0, 1))
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title("α (R, G, B)", fontsize=9)

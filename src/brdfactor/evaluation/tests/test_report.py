@@ -17,7 +17,7 @@ import brdfactor
 from brdfactor.evaluation import figures, report
 from brdfactor.testing import TOL, unavailable
 
-METHODS = ("paper", "svd1")
+METHODS = ("paper", "best", "svd1")
 #: small and fast: the page's structure, not the fits' quality, is under test
 QUICK = dict(methods=",".join(METHODS), size=48, gpu=False, samples=4000, validation=2000,
              lams=(0.01, 1.0), resolutions=(8, 16), progress=False)
@@ -107,7 +107,7 @@ def test_metrics_table(built):
     header, body = page.rows[0], page.rows[1:]
     assert [r[0][0] for r in body] == list(METHODS)
     names = [c[0] for c in header]
-    assert names[0] == "method" and len(names) == 1 + len(report.COLUMNS)
+    assert names[0] == "method" and len(names) == 1 + len(report.COLUMNS) + 1 and names[-1] == "α (RGB)"
     data = json.loads((out / "report.json").read_text())["materials"][0]["methods"]
     for j, (key, _h, _f, better) in enumerate(report.COLUMNS, start=1):
         vals = [data[m][key] for m in METHODS]
@@ -198,6 +198,7 @@ def test_failure_leaves_old_page_then_replaces_it(tmp_path, monkeypatch):
     out = tmp_path / "rep"
     (out / "img").mkdir(parents=True)
     (out / "index.html").write_text("old page")
+    (out / "report.json").write_text("{}")  # an earlier report (a folder without one is refused)
 
     def boom(*a, **k):
         raise RuntimeError("drawing failed")
@@ -291,3 +292,50 @@ def test_cli_report(tmp_path, capsys):
     assert list(data["materials"][0]["methods"]) == ["normalized"]
     assert data["provenance"]["image size"] == "32×32"
     assert len(_parse(out / "index.html").imgs) == 2  # slices, sphere (no homomorphic fit: no maps)
+
+
+def test_report_includes_best_and_alpha_swatches(built):
+    """``best`` is among the default methods; α of every homomorphic fit is a colour swatch
+    (α over its largest channel, sRGB) with its values, and a baseline's α cell is empty."""
+    assert "best" in report.REPORT_METHODS
+    out, res = built
+    text = (out / "index.html").read_text(encoding="utf-8")
+    methods = res["materials"][0]["methods"]
+    assert ">best</td>" in text
+    page = _parse(out / "index.html")
+    body = {r[0][0]: r for r in page.rows[1:]}
+    for name in ("paper", "best"):
+        alpha = methods[name]["alpha"]
+        assert len(alpha) == 3 and all(a > 0 for a in alpha)
+        assert body[name][-1][2] == "alpha" and f"{alpha[0]:.4g}" in body[name][-1][0]
+    assert "alpha" not in methods["svd1"] and body["svd1"][-1][0] == "—"
+    swatches = re.findall(r'<span class="swatch" style="background:(#[0-9a-f]{6})"', text)
+    assert len(swatches) == 2
+
+
+def test_alpha_cell_colour():
+    from brdfactor.plot.factors import alpha_swatch
+
+    assert report.alpha_cell(None) == "—"
+    assert 'background:#ffffff' in report.alpha_cell([2.0, 2.0, 2.0])  # grey α: white swatch
+    cell = report.alpha_cell([1.0, 0.5, 0.0])
+    assert 'background:#ffbc00' in cell and "1 / 0.5 / 0" in cell
+    np.testing.assert_allclose(alpha_swatch([4.0, 0.0, 4.0]), [1.0, 0.0, 1.0])
+
+
+def test_venus_figure_is_cropped_to_the_statue():
+    import matplotlib.pyplot as plt
+
+    mask = np.zeros((400, 400), bool)
+    mask[40:360, 170:230] = True  # a slim, tall figure
+    rows_, cols_ = figures.mask_box(mask, margin=0.0)
+    assert (rows_.start, rows_.stop, cols_.start, cols_.stop) == (40, 360, 170, 230)
+    assert figures.mask_box(np.zeros((4, 4), bool)) == (slice(None), slice(None))
+    img = np.zeros((400, 400, 3))
+    err = np.zeros((400, 400, 3), np.uint8)
+    fig = figures.plot_renders(img, [("a", img, err, {})], crop=mask)
+    shown = fig.axes[0].images[0].get_array()
+    assert shown.shape[:2] == (320 + 2 * 16, 60 + 2 * 16)  # the box and a 4 % margin
+    # drawn large: about one figure pixel per image pixel (at 100 dpi), taller than wide
+    assert fig.get_figheight() * 100 >= 320 and fig.get_figheight() > fig.get_figwidth()
+    plt.close(fig)

@@ -34,7 +34,7 @@ def test_report_stages_are_the_steps():
 
 def test_report_options_and_checks(tmp_path):
     assert report.ReportOptions().methods is None and report.ReportOptions().size == 256
-    with pytest.raises(InputError, match="no source"):
+    with pytest.raises(InputError, match="no SOURCE"):
         report.build_report([], tmp_path / "r")
     with pytest.raises(InputError, match="16..4096"):
         report.build_report(["lambert"], tmp_path / "r", size=8)
@@ -53,9 +53,9 @@ def test_batch_options_and_checks(tmp_path):
     o = batch.BatchOptions(seed=3, images=("sphere", "venus"))
     assert o.task_options() == {"seed": 3, "validation": 100_000, "images": ["sphere", "venus"],
                                 "image_size": 256, "k": 5, "samples": None}
-    with pytest.raises(InputError, match="no INPUTS"):
+    with pytest.raises(InputError, match="no INPUT"):
         batch.run_batch([], tmp_path / "b", log=lambda m: None)
-    with pytest.raises(SpecError, match="unknown image 'teapot'"):
+    with pytest.raises(SpecError, match="unknown image scene 'teapot'"):
         batch.run_batch(["lambert"], tmp_path / "b", batch.BatchOptions(images=("teapot",)))
     with pytest.raises(SpecError, match="unknown method"):
         batch.run_batch(["lambert"], tmp_path / "b", methods="nope")
@@ -66,9 +66,8 @@ def test_batch_options_and_checks(tmp_path):
 
 def test_expand_inputs_specs_and_key_clashes(tmp_path):
     (tmp_path / "notes.md").write_text("#")
-    mats, notes = batch.expand_inputs(["lambert", "lambert", "data/x.binary#3", "curet/abrdf.dat#5", tmp_path])
-    assert [(m.key, m.dataset) for m in mats] == [("lambert", "analytic"), ("lambert-2", "analytic"),
-                                                  ("data_x.binary_3", "measured"),
-                                                  ("curet_abrdf.dat_5", "curet")]
+    mats, notes = batch.expand_inputs(["lambert", "ggx:alpha=0.1", "ggx: alpha=0.1", tmp_path])
+    assert [(m.key, m.dataset) for m in mats] == [("lambert", "analytic"), ("ggx_alpha=0.1", "analytic"),
+                                                  ("ggx_alpha=0.1-2", "analytic")]  # a clash of keys
     assert notes == [f"skipped {tmp_path / 'notes.md'}: documentation/metadata file",
                      f"{tmp_path}: no MERL / RGL / Neural-BRDF / CURET file found"]

@@ -263,7 +263,8 @@ def test_bad_magic_and_version(tmp_path):
     p.write_bytes(b"tensor_filX\0" + bytes(data[12:]))
     with pytest.raises(FileFormatError, match="not a tensor_file"):
         RGLSource(p)
-    with pytest.raises(FileFormatError, match="unrecognised file format"):
+    # the .bsdf extension claims the file for the RGL reader: its own message, not "unrecognised"
+    with pytest.raises(FileFormatError, match="not a tensor_file"):
         brdfactor.open_source(p)
     data[12] = 2
     p.write_bytes(bytes(data))

@@ -2,7 +2,7 @@
 import numpy as np
 
 from brdfactor.factor import FactoredBRDF
-from brdfactor.plot.factors import plot_factor_maps, save_texture_pngs, texture_image
+from brdfactor.plot.factors import hemisphere_texels, plot_factor_maps, save_texture_pngs, texture_image
 
 
 def _fac():
@@ -29,3 +29,24 @@ def test_plot_and_pngs(tmp_path):
     paths = save_texture_pngs(fac, tmp_path, scale=2)
     assert [p.name for p in paths] == ["p.png", "q.png"]
     assert Image.open(paths[0]).size == (32, 32)
+
+
+def test_q_is_normalised_over_the_hemisphere_disc_only():
+    """Texels outside the hemisphere's outline (never looked up) must not set the scale:
+    a huge value in a corner leaves the valid region as bright as without it."""
+    fac = _fac()
+    m = fac.maps[1]
+    inside = hemisphere_texels(m, fac.textures[1].shape)
+    assert inside[8, 8] and not inside[0, 0] and not inside[15, 15] and 0.4 < inside.mean() < 0.78
+    q = fac.textures[1].copy()
+    q[~inside] = 1e6  # wild extrapolated texels in the corners
+    img = texture_image(q, 1, mask=inside)
+    assert img[inside].max() == 1.0 and img[inside].mean() > 0.3  # not black
+    np.testing.assert_allclose(img[inside], (q / q[inside].max())[inside])
+    assert np.all(img[~inside] == 1.0)  # clipped to white
+    assert texture_image(q, 1).max() == 1.0 and texture_image(q, 1)[inside].max() < 1e-5  # the old look
+    fig = plot_factor_maps(FactoredBRDF([fac.textures[0], q], fac.alpha))
+    shown = np.asarray(fig.axes[1].images[0].get_array())
+    assert shown[inside].max() == 1.0 and shown[inside].mean() > 0.3
+    import matplotlib.pyplot as plt
+    plt.close(fig)

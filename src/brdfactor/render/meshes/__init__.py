@@ -11,6 +11,13 @@
 
 and any of them may end in ``@TRIANGLES`` to refine to at least that many triangles
 by longest-edge bisection (``venus@90000``).
+
+A built-in name without parameters is the same mesh everywhere (``render``, ``view``,
+``demo``, ``bench render``, the API): the registry's default parameters
+(:attr:`ProceduralMesh.defaults`). Sizes are bounded *before* anything is built: a
+procedural mesh, an ``@N`` refinement and a loaded file may have at most
+:data:`~.limits.MAX_TRIANGLES` triangles (a :class:`~brdfactor.errors.SpecError`
+stating the limit otherwise), so no spec can exhaust the memory or run for minutes.
 """
 from __future__ import annotations
 
@@ -24,6 +31,7 @@ from ...errors import SpecError, unknown_choice
 from ...testing import shared_root
 from ..mesh import Mesh
 from .frames import procedural_tangents, uv_tangents, vertex_normals
+from .limits import MAX_TRIANGLES, estimated_bytes
 from .load import load_mesh
 from .procedural import knot, sphere, torus
 from .subdivide import subdivide
@@ -32,31 +40,71 @@ from .teapot import teapot
 
 @dataclass(frozen=True)
 class ProceduralMesh:
-    """A built-in procedural mesh: ``function(**params) -> Mesh`` with integer ``params``
-    (each >= 1, all optional)."""
+    """A built-in procedural mesh: ``function(**params) -> Mesh`` with integer ``params``.
+
+    ``defaults`` are the parameters of the bare name (one mesh per name in every
+    command), ``minimum``/``maximum`` each parameter's valid range, and
+    ``triangles(**params)`` the exact triangle count (checked against
+    :data:`~.limits.MAX_TRIANGLES` before building).
+    """
 
     name: str
     function: Callable
     params: tuple
     description: str
+    defaults: dict
+    triangles: Callable
+    minimum: dict
+    maximum: dict
+
+    def resolve(self, **params) -> dict:
+        """The defaults updated with *params*, each checked against its range."""
+        full = {**self.defaults, **params}
+        for k, v in full.items():
+            lo, hi = self.minimum.get(k, 1), self.maximum.get(k)
+            if v < lo or (hi is not None and v > hi):
+                rng = f">= {lo}" if hi is None else f"within {lo}..{hi}"
+                raise SpecError(f"mesh {self.name!r}: {k} must be {rng}, got {v}")
+        return full
+
+    def count(self, **params) -> int:
+        """Triangles of the mesh with *params* (the defaults for the others)."""
+        return int(self.triangles(**self.resolve(**params)))
 
     def build(self, **params) -> Mesh:
-        return self.function(**params)
+        """The mesh; a :class:`SpecError` stating the limit when it would exceed
+        :data:`~.limits.MAX_TRIANGLES` (nothing is built then)."""
+        full = self.resolve(**params)
+        n = int(self.triangles(**full))
+        if n > MAX_TRIANGLES:
+            given = ",".join(f"{k}={v}" for k, v in full.items())
+            raise SpecError(f"mesh '{self.name}:{given}' would have {n:,} triangles (about "
+                            f"{_gb(estimated_bytes(n))} to build); the limit is {MAX_TRIANGLES:,} triangles")
+        return self.function(**full)
+
+
+def _gb(nbytes: int) -> str:
+    return f"{nbytes / 2 ** 30:.1f} GB" if nbytes >= 2 ** 30 else f"{nbytes / 2 ** 20:.0f} MB"
 
 
 #: built-in procedural meshes, name -> :class:`ProceduralMesh`
 BUILTIN = Registry("procedural mesh", (
-    ProceduralMesh("sphere", sphere, ("res",), "UV sphere, 4·res·(res−1) triangles (res=64)"),
-    ProceduralMesh("torus", torus, ("res",), "torus, 4·res² triangles (res=64)"),
+    ProceduralMesh("sphere", sphere, ("res",), "UV sphere, 4·res·(res−1) triangles (res=64: 16,128)",
+                   {"res": 64}, lambda res: 4 * res * (res - 1), {"res": 2}, {}),
+    ProceduralMesh("torus", torus, ("res",), "torus, 4·res² triangles (res=64: 16,384)",
+                   {"res": 64}, lambda res: 4 * res * res, {"res": 3}, {}),
     ProceduralMesh("teapot", teapot, ("res",),
-                   "Newell's 32 Bézier patches, 64·res²−8·res triangles (res=8)"),
+                   "Newell's 32 Bézier patches, 64·res²−8·res triangles (res=16: 16,256)",
+                   {"res": 16}, lambda res: 64 * res * res - 8 * res, {"res": 2}, {}),
     ProceduralMesh("knot", knot, ("res", "p", "q"),
-                   "tube around a (p,q) torus knot, 16·res² triangles (res=32)"),
+                   "tube around a (p,q) torus knot, 16·res² triangles (res=32, p=2, q=3: 16,384)",
+                   {"res": 32, "p": 2, "q": 3}, lambda res, p, q: 16 * res * res, {"res": 3},
+                   {"p": 64, "q": 64}),
 ))
 
 __all__ = ["Mesh", "get_mesh", "load_mesh", "sphere", "torus", "teapot", "knot", "subdivide",
            "vertex_normals", "uv_tangents", "procedural_tangents", "BUILTIN", "ProceduralMesh",
-           "mesh_names"]
+           "mesh_names", "MAX_TRIANGLES"]
 
 
 def _shared_meshes() -> dict:
@@ -82,13 +130,33 @@ def _parse_params(spec: str, text: str, allowed) -> dict:
         k, v = (s.strip() for s in item.split("=", 1))
         if k not in allowed:
             raise unknown_choice(f"parameter of mesh {spec.split(':')[0]!r}", k, allowed)
+        if k in params:
+            raise SpecError(f"mesh spec {spec!r}: {k} is given twice")
         try:
             params[k] = int(v)
         except ValueError:
             raise SpecError(f"mesh spec {spec!r}: {k} must be an integer, got {v!r}") from None
-        if params[k] < 1:
-            raise SpecError(f"mesh spec {spec!r}: {k} must be >= 1")
     return params
+
+
+def _exists(path: Path) -> bool:
+    """``path.exists()``, False for names the OS refuses (too long, NUL bytes...)."""
+    try:
+        return path.exists()
+    except (OSError, ValueError):
+        return False
+
+
+def _target(spec, tri: str) -> int:
+    """The ``N`` of ``SPEC@N``: an integer within 1..MAX_TRIANGLES."""
+    try:
+        target = int(tri)
+    except ValueError:
+        raise SpecError(f"mesh spec {spec!r}: {tri!r} after '@' is not a triangle count") from None
+    if not 1 <= target <= MAX_TRIANGLES:
+        raise SpecError(f"mesh spec {spec!r}: @{target} is out of range; refine to 1..{MAX_TRIANGLES:,} "
+                        f"triangles (about {_gb(estimated_bytes(MAX_TRIANGLES))} at the limit)")
+    return target
 
 
 def get_mesh(spec, *, normalize: bool = True) -> Mesh:
@@ -104,13 +172,12 @@ def get_mesh(spec, *, normalize: bool = True) -> Mesh:
     if isinstance(spec, Mesh):
         return spec
     text = os.fspath(spec).strip()
+    if not text:
+        raise SpecError("empty mesh spec; give a mesh file or a name: " + ", ".join(mesh_names()))
     target = None
-    if "@" in text and not Path(text).exists():
+    if "@" in text and not _exists(Path(text)):
         text, _, tri = text.rpartition("@")
-        try:
-            target = int(tri)
-        except ValueError:
-            raise SpecError(f"mesh spec {spec!r}: {tri!r} after '@' is not a triangle count") from None
+        target = _target(spec, tri)
     mesh = _resolve(text, normalize)
     if target is not None and mesh.n_triangles < target:
         mesh = subdivide(mesh, target=target)
@@ -119,7 +186,7 @@ def get_mesh(spec, *, normalize: bool = True) -> Mesh:
 
 def _resolve(text: str, normalize: bool) -> Mesh:
     path = Path(text)
-    if path.exists() or path.suffix.lower() in (".obj", ".ply", ".stl", ".off", ".glb", ".gltf"):
+    if _exists(path) or path.suffix.lower() in (".obj", ".ply", ".stl", ".off", ".glb", ".gltf"):
         return load_mesh(path, normalize=normalize)
     name, _, rest = text.partition(":")
     if name in BUILTIN:
@@ -128,4 +195,5 @@ def _resolve(text: str, normalize: bool) -> Mesh:
     shared = _shared_meshes()
     if name in shared and not rest:
         return load_mesh(shared[name], normalize=normalize, name=name)
-    raise unknown_choice("mesh", text, list(BUILTIN) + list(shared) + ["<path to .obj/.ply/.glb/...>"])
+    shown = text if len(text) <= 80 else text[:77] + "..."
+    raise unknown_choice("mesh", shown, list(BUILTIN) + list(shared) + ["<path to .obj/.ply/.glb/...>"])

@@ -19,11 +19,17 @@ mirroring transforms flip the winding); polygons are triangulated by trimesh.
 
 Bad files raise :class:`~brdfactor.errors.FileFormatError` naming the file and the
 problem (unreadable, no triangles, NaN coordinates, indices out of range, all
-triangles degenerate).
+triangles degenerate, binary data in a text format, over
+:data:`~.limits.MAX_TRIANGLES` triangles or :data:`~.limits.MAX_FILE_BYTES` bytes).
+Text formats (OBJ, OFF, glTF JSON) must be UTF-8 (or ASCII) text: that is checked
+before trimesh sees the file, so garbage gets a plain message rather than one about
+trimesh's optional character-set detection.
 """
 from __future__ import annotations
 
+import codecs
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +37,12 @@ import numpy as np
 from ..._optional import require
 from ...errors import FileFormatError
 from .frames import face_normals, make_mesh, validate
+from .limits import MAX_FILE_BYTES, MAX_TRIANGLES
+
+#: extensions of text formats (a STL or PLY file may be text or binary)
+TEXT_EXTENSIONS = (".obj", ".off", ".gltf")
+#: the largest coordinate accepted (products of coordinates must stay finite)
+MAX_COORDINATE = 1e30
 
 #: extensions trimesh reads for us
 EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
@@ -72,8 +84,19 @@ def load_mesh(path: str | os.PathLike, *, normalize: bool = True, name: str | No
     """
     path = Path(path)
     _check_path(path)
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")  # trimesh and numpy warn about odd input; we raise instead
+        return _load(path, normalize, name)
+
+
+def _load(path: Path, normalize: bool, name):
     p, f, n, uv = _merge_parts(path, _read_parts(path))
+    if f.shape[0] > MAX_TRIANGLES:
+        raise FileFormatError(path, f"{f.shape[0]:,} triangles; the limit is {MAX_TRIANGLES:,}")
     p, f = validate(p, f, str(path))
+    big = float(np.abs(p).max())
+    if big > MAX_COORDINATE:
+        raise FileFormatError(path, f"coordinates up to {big:.3g}; they must be within ±{MAX_COORDINATE:g}")
     p, f, n, uv = _drop_unreferenced(p, f, n, uv)
     f = _outward_winding(p, f, n)
     if normalize:
@@ -83,11 +106,45 @@ def load_mesh(path: str | os.PathLike, *, normalize: bool = True, name: str | No
 
 
 def _check_path(path: Path):
-    if not path.is_file():
-        raise FileFormatError(path, "no such file" if not path.exists() else "not a file")
+    """The file exists, is a regular readable file of a supported kind and size, and
+    (text formats) is text."""
+    try:
+        is_file, exists = path.is_file(), path.exists()
+    except (OSError, ValueError) as exc:  # name too long, NUL byte...
+        raise FileFormatError(path, f"not a usable file name ({getattr(exc, 'strerror', None) or exc})") from None
+    if not is_file:
+        raise FileFormatError(path, "no such file" if not exists else "not a file")
     if path.suffix.lower() not in EXTENSIONS:
         raise FileFormatError(path, f"unsupported mesh format {path.suffix!r} "
                                     f"(supported: {', '.join(EXTENSIONS)})")
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise FileFormatError(path, f"{size / 2 ** 30:.1f} GB; mesh files are limited to "
+                                    f"{MAX_FILE_BYTES / 2 ** 30:.0f} GB")
+    if path.suffix.lower() in TEXT_EXTENSIONS:
+        _check_text(path)
+
+
+def _check_text(path: Path, chunk: int = 1 << 20):
+    """A text-format mesh file must be UTF-8 text (checked chunk by chunk, bounded memory)."""
+    fmt = path.suffix.lower().lstrip(".").upper()
+    decoder = codecs.getincrementaldecoder("utf-8")()
+    offset = 0
+    try:
+        with open(path, "rb") as fh:
+            while block := fh.read(chunk):
+                nul = block.find(b"\0")
+                if nul >= 0:
+                    raise FileFormatError(path, f"binary data (a NUL byte at offset {offset + nul}), "
+                                                f"but {fmt} files are text: not a mesh file")
+                decoder.decode(block)
+                offset += len(block)
+            decoder.decode(b"", final=True)
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(path, f"byte {offset + exc.start} is not UTF-8 text, but {fmt} files are "
+                                    f"text: binary or wrongly encoded data, not a mesh file") from None
+    except OSError as exc:
+        raise FileFormatError(path, f"cannot read ({exc.strerror or exc})") from None
 
 
 def _read_parts(path: Path) -> list:
@@ -97,12 +154,12 @@ def _read_parts(path: Path) -> list:
     try:
         scene = trimesh.load(str(path), force="scene", process=False)
     except Exception as exc:  # trimesh raises many kinds on bad input
-        raise FileFormatError(path, f"cannot read as a mesh ({type(exc).__name__}: {exc})") from None
+        raise FileFormatError(path, _reader_problem(path, exc)) from None
     parts = []
     try:
         nodes = scene.graph.nodes_geometry
     except Exception as exc:
-        raise FileFormatError(path, f"cannot read as a mesh ({exc})") from None
+        raise FileFormatError(path, _reader_problem(path, exc)) from None
     for node in nodes:
         transform, geom_name = scene.graph[node]
         g = scene.geometry.get(geom_name)
@@ -112,6 +169,22 @@ def _read_parts(path: Path) -> list:
     if not parts:
         raise FileFormatError(path, "no triangles in the file")
     return parts
+
+
+def _reader_problem(path: Path, exc: Exception) -> str:
+    """A user's words for an exception of trimesh's readers on a damaged file."""
+    fmt = path.suffix.lower().lstrip(".").upper()
+    if isinstance(exc, ImportError):  # e.g. charset detection of non-UTF-8 bytes
+        why = "binary or non-UTF-8 data where text was expected"
+    elif isinstance(exc, FileNotFoundError):
+        why = f"it refers to a missing file ({exc.filename or exc})" if fmt == "GLTF" else "a part is missing"
+    elif isinstance(exc, (KeyError, IndexError)):
+        why = f"truncated or inconsistent data ({type(exc).__name__} {exc})"
+    elif isinstance(exc, MemoryError):
+        why = "its header declares more data than can be held"
+    else:
+        why = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+    return f"cannot read as a {fmt} mesh: {why}"
 
 
 def _merge_parts(path: Path, parts: list):

@@ -20,9 +20,18 @@ def _edges(faces: np.ndarray):
     """Unique undirected edges: ``(edges (E, 2), inverse (F*3,))`` for the face edges
     (k, k+1 mod 3) in face-major order."""
     fe = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(fe, axis=1)
-    edges, inv = np.unique(key, axis=0, return_inverse=True)
-    return edges, inv.reshape(-1)
+    return _unique_pairs(np.sort(fe, axis=1))
+
+
+def _unique_pairs(pairs: np.ndarray):
+    """``np.unique(pairs, axis=0, return_inverse=True)`` for non-negative integer pairs,
+    through one int64 key per row (same order and result, several times faster)."""
+    pairs = np.asarray(pairs, dtype=np.int64)
+    if pairs.size == 0:
+        return pairs.reshape(0, 2), np.zeros(0, dtype=np.int64)
+    base = int(pairs.max()) + 1
+    keys, inv = np.unique(pairs[:, 0] * base + pairs[:, 1], return_inverse=True)
+    return np.stack([keys // base, keys % base], axis=1), inv.reshape(-1)
 
 
 def _midpoints(mesh, edges):
@@ -103,7 +112,7 @@ def bisect_longest(mesh, target: int):
         x0 = f[fi, k]
         x1 = f[fi, (k + 1) % 3]
         x2 = f[fi, (k + 2) % 3]
-        split, m = np.unique(np.sort(np.stack([x0, x1], 1), axis=1), axis=0, return_inverse=True)
+        split, m = _unique_pairs(np.sort(np.stack([x0, x1], 1), axis=1))
         m = mesh.positions.shape[0] + m.reshape(-1)
         keep = np.ones(f.shape[0], dtype=bool)
         keep[fi] = False

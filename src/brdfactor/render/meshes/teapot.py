@@ -190,7 +190,7 @@ def _bernstein(x: np.ndarray):
     return b, db
 
 
-def teapot(res: int = 8):
+def teapot(res: int = 16):
     """Tessellate the 32 patches at ``res × res`` cells each (``64·res² − 8·res`` triangles).
 
     ``res`` is at least 2 (with one cell per patch, the corners of the spout-tip patches

@@ -251,7 +251,8 @@ def test_get_mesh_specs():
 
 @pytest.mark.parametrize("spec, words", [
     ("cube", "valid choices"), ("sphere:res=x", "integer"), ("sphere:size=3", "res"),
-    ("sphere:res", "param=value"), ("sphere@many", "triangle count"), ("sphere:res=0", ">= 1")])
+    ("sphere:res", "param=value"), ("sphere@many", "triangle count"), ("sphere:res=0", ">= 2"),
+    ("sphere:res=100000", "limit is 2,000,000"), ("teapot@1000000000", "1..2,000,000"), ("torus@0", "out of range")])
 def test_get_mesh_errors(spec, words):
     with pytest.raises(SpecError) as exc:
         get_mesh(spec)
