@@ -14,14 +14,33 @@ Quick start::
 """
 from __future__ import annotations
 
+import importlib
+
 from ._version import __version__  # noqa: E402
 
 from .base import AnalyticModel, BRDFSource, SampleSet  # noqa: E402
 from .errors import BRDFactorError, FileFormatError, InputError, SpecError  # noqa: E402
 from .registry import FILE_FORMATS, MODELS, PRESETS, make_model, open_source  # noqa: E402
-from .api import FactoredBRDF, FitConfig, fit, load_factored  # noqa: E402
-from .formats.merl2003 import write_merl  # noqa: E402
-from .formats.scattered import write_samples_npz  # noqa: E402
+
+#: the heavy parts of the API (the fit and its solvers, scipy), loaded on first use
+#: (PEP 562) so that ``import brdfactor`` and every CLI command start fast
+_LAZY = {
+    "fit": "brdfactor.api", "load_factored": "brdfactor.api", "FitConfig": "brdfactor.factor.config",
+    "FactoredBRDF": "brdfactor.factor.model", "write_merl": "brdfactor.formats.merl2003",
+    "write_samples_npz": "brdfactor.formats.scattered",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'brdfactor' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = ["AnalyticModel", "BRDFSource", "SampleSet", "BRDFactorError", "FileFormatError",

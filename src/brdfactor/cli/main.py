@@ -15,27 +15,43 @@ import sys
 
 from .._version import __version__
 from ..errors import BRDFactorError
+from ._options import one_line_errors
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def commands() -> list:
+    """The subcommand modules of :mod:`brdfactor.cli` (each defines ``register``), by name."""
+    pkg = importlib.import_module("brdfactor.cli")
+    return [info.name for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name)
+            if info.name != "main" and not info.name.startswith("_") and info.name != "tests"]
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``brdfactor`` parser with every subcommand, or with *only* one of them (a
+    command's run needs only its own module: the others are not even imported)."""
+    parser = one_line_errors(argparse.ArgumentParser(
         prog="brdfactor",
         description="Homomorphic factorization of BRDFs into small positive texture maps "
-                    "(McCool, Ang & Ahmad 2001), with real-time rendering and evaluation.")
+                    "(McCool, Ang & Ahmad 2001), with real-time rendering and evaluation."))
     parser.add_argument("--version", action="version", version=f"brdfactor {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    pkg = importlib.import_module("brdfactor.cli")
-    for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
-        if info.name in ("main",) or info.name.startswith("_") or info.name == "tests":
-            continue
-        mod = importlib.import_module(f"brdfactor.cli.{info.name}")
+    for name in ([only] if only else commands()):
+        mod = importlib.import_module(f"brdfactor.cli.{name}")
         if hasattr(mod, "register"):
             mod.register(sub)
+    for p in sub.choices.values():  # usage errors of every subcommand: one line too
+        one_line_errors(p)
     return parser
 
 
+def _command(argv) -> str | None:
+    """The subcommand named in *argv*, when it is one (else None: build the whole parser)."""
+    words = [a for a in argv if not a.startswith("-")]
+    return words[0] if words and words[0] in commands() else None
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

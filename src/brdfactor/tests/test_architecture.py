@@ -143,10 +143,22 @@ def test_no_import_cycle_between_modules():
     assert not cycles, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
 
 
-@pytest.mark.parametrize("statement", ["import brdfactor", "from brdfactor.cli.main import build_parser; build_parser()"])
+@pytest.mark.parametrize("statement", ["import brdfactor", "from brdfactor.cli.main import build_parser; build_parser()",
+                                       "import brdfactor; brdfactor.fit"])
 def test_core_imports_need_no_optional_extra(statement):
     """`import brdfactor` and building the whole command line load no heavy extra."""
     code = (f"import sys; {statement}; heavy = sorted(m for m in {sorted(LAZY_OK - {'PIL', 'pytest'})!r} "
             "if m in sys.modules); print(heavy); sys.exit(1 if heavy else 0)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_a_command_imports_only_what_it_needs():
+    """`brdfactor eval` builds its own subparser only, and `import brdfactor` leaves the
+    fit (scipy's solvers) to first use (PEP 562 attributes of the package root), so a
+    command starts in a fraction of a second."""
+    code = ("import sys; from brdfactor.cli.main import build_parser; build_parser('eval'); "
+            "bad = [m for m in ('brdfactor.factor.fit', 'brdfactor.render.renderer', 'brdfactor.evaluation') "
+            "if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
