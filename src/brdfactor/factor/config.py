@@ -191,6 +191,17 @@ class FitConfig:
             _check_size(r)
         for m in self.map if isinstance(self.map, (list, tuple)) else [self.map]:
             get_map(m)
+        self._check_per_texture()
+
+    def _check_per_texture(self) -> None:
+        """Lists of resolutions or maps give one entry per texture of the layout."""
+        layout = self.layout if isinstance(self.layout, Layout) else LAYOUTS[self.layout]
+        names = ", ".join(layout.texture_names)
+        for what, value in (("resolution", self.resolution), ("map", self.map)):
+            if isinstance(value, list) or (what == "map" and isinstance(value, tuple)):
+                if len(value) != layout.n_textures:
+                    raise InputError(f"{what} gives {len(value)} entries but layout {layout.name} has "
+                                     f"{layout.n_textures} textures ({names}): give one, or one per texture")
 
     def _check_choices(self) -> None:
         if not isinstance(self.layout, Layout) and self.layout not in LAYOUTS:
