@@ -14,6 +14,7 @@ _EXTRAS = {
     "rendercanvas": ("rendercanvas", "render"),
     "glfw": ("glfw", "render"),
     "flip_evaluator": ("flip-evaluator", "render"),
+    "OpenEXR": ("openexr", "render"),
     "mitsuba": ("mitsuba", "test"),
 }
 

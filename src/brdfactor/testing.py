@@ -60,6 +60,8 @@ TOL = {
     "uv_tangent": 2.0,         # UV sphere: 1 - t_Lengyel . t_analytic <= this / res^2 (off the poles)
     "cpu_shading": 1e-12,      # CPU reference vs closed-form / equivalent-source shading (relative)
     "baseline_planted": 1e-6,  # separable baselines: relative RMS recovering a planted separable BRDF
+    "ggx_planted": 1e-6,       # ggx1/ggx2 fits (baselines/ngan2005): relative error of recovered planted parameters
+    "ggx_jacobian": 1e-6,      # ngan2005 analytic Jacobian vs central differences (relative to its largest entry)
     "model_exact": 1e-12,      # analytic model vs its closed form / an equivalent model (relative)
     "model_normalisation": 1e-5,  # adaptive quadrature of a model's normalisation integral (D, sheen)
     "model_masking": 3e-4,     # Smith masking normalisation on a fixed 1500x720 grid (kinked integrand)
@@ -67,6 +69,11 @@ TOL = {
     "satin_table": 5e-4,       # satin antiderivative table vs adaptive quadrature (of full scale)
     "satin_flat_limit": 2e-3,  # satin with d = 0.01 vs the flat modified Phong it tends to
     "albedo_fine": 2e-4,       # directional_albedo with n_theta >= 2048 at normal incidence (smooth lobes)
+    "envmap_furnace": 5e-5,    # texel quadrature of a white 256x512 map's irradiance vs pi, any normal
+                               # (measured 1.9e-5; the error falls as 1.2/H^2: H = 64 gives 3e-4)
+    "envmap_rotation": 1e-9,   # EnvMap.rotated(phi).radiance(w) vs radiance(R(-phi) w) (float64 lookups)
+    "envmap_reference": 1e-6,  # shared .hdr maps: our reader's pixel means vs OpenCV 5.1's (rgbe.c), relative
+                               # (the pixels were bit-identical when recorded; float64 sums differ in order)
 }
 
 

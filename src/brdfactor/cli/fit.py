@@ -76,7 +76,8 @@ def summary(fac) -> str:
         for q in ("float", "8bit"):
             if q in e:
                 x = e[q]
-                lines.append(f"  {where:10s} {q:6s}: rel RMS {x['rel_rms']:.4g}  log RMSE {x['log_rmse']:.4g}"
+                trim = f" (trimmed {x['rel_rms_trim']:.4g})" if "rel_rms_trim" in x else ""
+                lines.append(f"  {where:10s} {q:6s}: rel RMS {x['rel_rms']:.4g}{trim}  log RMSE {x['log_rmse']:.4g}"
                              f"  cos RMSE {x.get('cos_rmse', float('nan')):.4g}  max rel {x['max_rel']:.4g}")
         if "kind" in e:
             lines.append(f"  ({where}: {e['kind']})")

@@ -7,6 +7,8 @@ approximation as **stored**, textures at 8 bits in the model's own 8-bit encodin
 reported beside them):
 
 ``rel_rms``   :math:`\sqrt{\overline{((\hat f - f)/f)^2}}`;
+``rel_rms_trim``  the same without the worst 0.1 % of the pairs (by each pair's own relative
+              RMS; :data:`brdfactor.factor.metrics.TRIM_FRACTION`), ≤ ``rel_rms``;
 ``log_rmse``  :math:`\sqrt{\overline{(\log\max(\hat f, 10^{-3}f) - \log f)^2}}` — the
               prediction is clamped below at :data:`LOG_FLOOR_REL`·f, so a value ≤ 0
               (signed SVD terms, NMF zeros) counts as a factor-1000 error instead of
@@ -73,7 +75,7 @@ LIGHTS = (((-0.9, 1.0, 0.8), (2.6, 2.4, 2.1)), ((1.0, 0.3, 0.9), (0.5, 0.6, 0.75
 #: log RMSE clamps the prediction below at this fraction of the reference
 LOG_FLOOR_REL = 1e-3
 #: metric keys reported flat at the top of an evaluation (8-bit figures)
-METRICS = ("rel_rms", "log_rmse", "cos_rmse", "max_rel")
+METRICS = ("rel_rms", "rel_rms_trim", "log_rmse", "cos_rmse", "max_rel")
 #: seed stream of the validation pairs
 _VAL_STREAM = 0xE7A1
 
@@ -233,8 +235,8 @@ def evaluate(source, approx, *, validation: int = 100_000, seed: int = 0, images
     Returns
     -------
     dict (JSON-ready)
-        ``rel_rms``, ``log_rmse``, ``cos_rmse``, ``max_rel`` (8-bit storage) and
-        ``*_float``; ``validation`` (both, with ``kind`` and ``count``); ``images``
+        ``rel_rms``, ``rel_rms_trim``, ``log_rmse``, ``cos_rmse``, ``max_rel`` (8-bit
+        storage) and ``*_float``; ``validation`` (both, with ``kind`` and ``count``); ``images``
         (per scene) and flat ``psnr_<scene>``, ``flip_<scene>``; ``storage_bytes`` (8-bit),
         ``texels``, ``fit_time_s`` (``approx.meta``), ``image_time_s``.
     """

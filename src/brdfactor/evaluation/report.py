@@ -14,7 +14,8 @@ at equal storage) to each material and writes ``DIR/index.html`` with its figure
 * exact | approximation | ꟻLIP error renders of a ray-traced sphere (CPU; and of the
   Venus mesh, through the GPU's G-buffer, when a GPU adapter exists)
   (:func:`.figures.plot_renders`);
-* the metrics table (validation relative RMS, log RMSE, cosine-weighted RMSE, image
+* the metrics table (validation relative RMS, in full and trimmed of the worst 0.1 % of
+  the pairs, log RMSE, cosine-weighted RMSE, image
   PSNR and ꟻLIP on the sphere, storage bytes at 8 bit, fit time), best per column
   highlighted; and ``DIR/report.json`` with the same numbers.
 
@@ -78,7 +79,8 @@ SWEEP_RESOLUTION = 32
 #: steps per material (the progress bar counts these)
 STEPS = ("fit", "metrics", "factor maps", "slices", "sweeps", "renders")
 #: metrics table columns: key, header, format, better ("min" | "max")
-COLUMNS = (("rel_rms", "rel RMS", "{:.4f}", "min"), ("log_rmse", "log RMSE", "{:.4f}", "min"),
+COLUMNS = (("rel_rms", "rel RMS", "{:.4f}", "min"), ("rel_rms_trim", "rel RMS trimmed", "{:.4f}", "min"),
+           ("log_rmse", "log RMSE", "{:.4f}", "min"),
            ("cos_rmse", "cos RMSE (sr⁻¹)", "{:.4g}", "min"), ("psnr", "PSNR (dB)", "{:.2f}", "max"),
            ("flip", "ꟻLIP", "{:.4f}", "min"), ("storage_bytes", "storage (bytes)", "{:,d}", "min"),
            ("fit_s", "fit time (s)", "{:.2f}", "min"))
@@ -372,7 +374,8 @@ def _stage_metrics(plan: _Plan, work: _Work):
     for m in plan.methods:
         r = work.results[m.name]
         work.mat["methods"][m.name] = {
-            "description": m.description, "rel_rms": r.get("rel_rms"), "log_rmse": r.get("log_rmse"),
+            "description": m.description, "rel_rms": r.get("rel_rms"), "rel_rms_trim": r.get("rel_rms_trim"),
+            "log_rmse": r.get("log_rmse"),
             "cos_rmse": r.get("cos_rmse"), "max_rel": r.get("max_rel"),
             "rel_rms_float": r.get("rel_rms_float"), "storage_bytes": r.get("storage_bytes"),
             "fit_s": r.get("fit_time_s")}
@@ -487,7 +490,8 @@ HOW_TO_READ = (
     "(8-bit textures in each model's storage, as a GPU samples them) and the per-pixel ꟻLIP error (black = none, "
     "white = 1), on a ray-traced sphere and, where a GPU adapter exists, on the Venus mesh "
     f"(rendered at {VENUS_SCALE}× the image size and cropped to the statue). "
-    "<b>Table</b>: relative RMS, RMS of log f and cosine-weighted RMS (sr⁻¹) of the stored "
+    "<b>Table</b>: relative RMS (in full, and trimmed: without the worst 0.1 % of the "
+    "pairs, by each pair's own relative RMS), RMS of log f and cosine-weighted RMS (sr⁻¹) of the stored "
     "(8-bit) approximation on the validation set named under each material (fresh random "
     "direction pairs, or held-out measurements for scattered data); PSNR and ꟻLIP over the "
     "sphere's pixels; texture bytes at 8 bits per channel; fit time; α of the homomorphic fits. "
@@ -517,7 +521,8 @@ def metrics_table(methods: dict) -> str:
     when present), the best value of each column in ``class="best"``."""
     columns = list(COLUMNS)
     if any(m.get("psnr_venus") is not None for m in methods.values()):
-        columns[5:5] = VENUS_COLUMNS
+        at = [k for k, *_r in columns].index("flip") + 1  # after the sphere's image columns
+        columns[at:at] = VENUS_COLUMNS
     best = {}
     for key, _h, _f, better in columns:
         vals = [m.get(key) for m in methods.values()]

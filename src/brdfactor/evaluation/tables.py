@@ -17,6 +17,7 @@ import numpy as np
 #: metrics of the tables: key -> (label, higher is better, format)
 METRICS = {
     "rel_rms": ("rel RMS", False, "{:.3f}"),
+    "rel_rms_trim": ("rel RMS trimmed", False, "{:.3f}"),
     "rel_rms_float": ("rel RMS (float)", False, "{:.3f}"),
     "log_rmse": ("log RMSE", False, "{:.3f}"),
     "cos_rmse": ("cos RMSE", False, "{:.4f}"),
@@ -28,8 +29,11 @@ METRICS = {
     "storage_bytes": ("bytes", False, "{:.0f}"),
     "fit_time_s": ("fit s", False, "{:.2f}"),
 }
+#: what the summary says of the trimmed relative RMS (when the records have it)
+TRIM_NOTE = ("\"rel RMS trimmed\": the relative RMS without the worst 0.1 % of the validation pairs "
+             "(by each pair's own relative RMS; brdfactor.factor.metrics.TRIM_FRACTION). ")
 #: metrics on which "best loses" is reported
-PRIMARY = ("rel_rms", "log_rmse", "psnr_sphere")
+PRIMARY = ("rel_rms", "rel_rms_trim", "log_rmse", "psnr_sphere")
 
 
 def _num(v):
@@ -149,7 +153,7 @@ def summary_markdown(records, methods=None, best: str = "best") -> str:
              "models, unorm8 for the paper's linear one, sRGB / snorm8 for separable ones; "
              "\"float\": unquantised) on the validation set "
              "(fresh random pairs; held-out folds for scattered data); image metrics over covered "
-             "pixels, same storage. "
+             "pixels, same storage. " + (TRIM_NOTE if _present(ok, ("rel_rms_trim",)) else "") +
              "Cells: median [q1, q3] over materials.", "", summary_table(ok, methods=methods)]
     if any(r.get("method") == best for r in ok):
         lines += ["## Margins of best", "", margins_markdown(ok, best)]

@@ -4,6 +4,18 @@ With :math:`\hat f` the factored and :math:`f` the reference value, over the val
 entries (finite, > 0) of every channel:
 
 ``rel_rms``   :math:`\sqrt{\overline{((\hat f - f)/f)^2}}` — the 2001 paper's objective;
+``rel_rms_trim``  ``rel_rms`` without the worst :data:`TRIM_FRACTION` (0.1 %) of the **pairs**
+              (rows): with :math:`e_{ic} = (\hat f_{ic} - f_{ic})/f_{ic}` and :math:`V_i` the valid
+              channels of pair :math:`i`, rank the :math:`P` pairs with a valid entry by their own
+              relative RMS :math:`r_i = \sqrt{\sum_{c\in V_i} e_{ic}^2/|V_i|}`, drop the
+              :math:`k = \lfloor` ``TRIM_FRACTION`` :math:`\cdot P\rfloor` largest (ties: any
+              :math:`k` of them), and take :math:`\sqrt{\sum_{i\notin D}\sum_{c\in V_i} e_{ic}^2 /
+              \sum_{i\notin D}|V_i|}` over the rest. Fewer than 1,000 pairs: :math:`k = 0`, equal to
+              ``rel_rms``. Ranking by :math:`r_i` (not the largest channel) makes
+              ``rel_rms_trim`` ≤ ``rel_rms`` always: the remaining pairs' mean square is a
+              weighted mean of per-pair mean squares none above a dropped one's. A few pairs with
+              a near-zero reference dominate ``rel_rms`` on some measured data (RGL); this shows
+              the error of the rest;
 ``log_rmse``  :math:`\sqrt{\overline{(\log\hat f - \log f)^2}}` (what the fit minimises);
 ``cos_rmse``  :math:`\sqrt{\sum c(\hat f - f)^2 / \sum c}` with :math:`c = \cos\theta_i\cos\theta_o`
               (absolute, sr⁻¹: error as it shows when rendering);
@@ -14,6 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from .smoothness import laplacian
+
+#: fraction of the pairs (the worst, by their relative RMS) that ``rel_rms_trim`` leaves out
+TRIM_FRACTION = 1e-3
 
 
 def errors(f_hat: np.ndarray, f: np.ndarray, valid: np.ndarray | None = None, wi=None, wo=None) -> dict:
@@ -36,17 +51,34 @@ def errors(f_hat: np.ndarray, f: np.ndarray, valid: np.ndarray | None = None, wi
     n = int(ok.sum())
     if n == 0:
         return {"count": 0, "rel_rms": float("nan"), "log_rmse": float("nan"),
-                "cos_rmse": float("nan"), "max_rel": float("nan")}
+                "cos_rmse": float("nan"), "max_rel": float("nan"), "rel_rms_trim": float("nan")}
     rel = (f_hat[ok] - f[ok]) / f[ok]
     with np.errstate(divide="ignore", invalid="ignore"):
         lg = np.log(np.maximum(f_hat[ok], 1e-300)) - np.log(f[ok])
     out = {"count": n, "rel_rms": float(np.sqrt(np.mean(rel ** 2))),
-           "log_rmse": float(np.sqrt(np.mean(lg ** 2))), "max_rel": float(np.max(np.abs(rel)))}
+           "log_rmse": float(np.sqrt(np.mean(lg ** 2))), "max_rel": float(np.max(np.abs(rel))),
+           "rel_rms_trim": trimmed_rel_rms(f_hat, f, ok)}
     if wi is not None and wo is not None:
         c = np.clip(wi[:, 2], 0, 1) * np.clip(wo[:, 2], 0, 1)
         c = np.broadcast_to(c[:, None], f.shape)[ok]
         out["cos_rmse"] = float(np.sqrt(np.sum(c * (f_hat[ok] - f[ok]) ** 2) / max(c.sum(), 1e-300)))
     return out
+
+
+def trimmed_rel_rms(f_hat: np.ndarray, f: np.ndarray, ok: np.ndarray, fraction: float = TRIM_FRACTION) -> float:
+    """``rel_rms_trim`` of the module docstring: relative RMS over the valid entries *ok*
+    ((N, C) bool, at least one) of the pairs left after dropping the ``floor(fraction · P)``
+    pairs of largest own relative RMS (P: the pairs with a valid entry)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        sq = np.where(ok, ((f_hat - f) / f) ** 2, 0.0)
+    k = int(np.floor(float(fraction) * np.count_nonzero(ok.reshape(len(ok), -1).any(axis=1)) + 1e-9))
+    if k == 0:  # nothing to drop: exactly rel_rms
+        return float(np.sqrt(np.mean(sq[ok])))
+    sq, cnt = sq.reshape(len(sq), -1), ok.reshape(len(ok), -1).sum(axis=1)
+    rows = cnt > 0
+    ssum, cnt = sq[rows].sum(axis=1), cnt[rows]
+    keep = np.argsort(ssum / cnt, kind="stable")[:len(cnt) - k]
+    return float(np.sqrt(ssum[keep].sum() / cnt[keep].sum()))
 
 
 def evaluate(fac, wi, wo, f, valid=None) -> dict:

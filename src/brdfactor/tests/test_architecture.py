@@ -19,7 +19,7 @@ MAX_PUBLIC_PARAMS = 10
 #: optional heavy extras (and test-only tools): the only imports allowed inside functions,
 #: so that `import brdfactor` and the CLI work without them
 LAZY_OK = {"wgpu", "trimesh", "matplotlib", "h5py", "dask", "distributed", "flip_evaluator", "glfw",
-           "rendercanvas", "mitsuba", "drjit", "pytest", "PIL", "imageio"}
+           "rendercanvas", "mitsuba", "drjit", "pytest", "PIL", "imageio", "OpenEXR"}
 
 
 def _modules():

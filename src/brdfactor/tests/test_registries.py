@@ -12,11 +12,12 @@ from brdfactor.factor.layouts import LAYOUTS
 from brdfactor.factor.maps import MAPS
 from brdfactor.factor.solvers import SOLVERS
 from brdfactor.registry import FILE_FORMATS, MODELS, PRESETS
+from brdfactor.render.envmaps import ENVIRONMENTS
 from brdfactor.render.meshes import BUILTIN as MESHES
 
 REGISTRIES = {"maps": MAPS, "layouts": LAYOUTS, "solvers": SOLVERS, "formats": FILE_FORMATS, "models": MODELS,
               "presets": PRESETS, "baselines": BASELINES, "parameterisations": PARAMS, "methods": METHODS,
-              "meshes": MESHES}
+              "meshes": MESHES, "environments": ENVIRONMENTS}
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRIES))

@@ -38,6 +38,7 @@ def test_batch_end_to_end_resume_and_failure(tmp_path):
             d = out / "results" / key
             rec = json.loads((d / f"{meth}.json").read_text())
             assert rec["status"] == "ok" and np.isfinite(rec["rel_rms"]) and (d / rec["model_file"]).is_file()
+            assert 0 <= rec["rel_rms_trim"] <= rec["rel_rms"]
     # a task that fails at run time is recorded (error.json) and counted, the others go on
     fail = run_task(asdict(Material("broken", str(tmp_path / "gone.binary"), "merl")), "svd1", str(out),
                     {**FAST_TASK, "limit_threads": False})
@@ -117,6 +118,31 @@ def test_tables_quartiles_and_margins():
     assert row["median_margin"] == pytest.approx(0.1)
     md = summary_markdown(recs + [{"material": "x", "method": "paper", "status": "error", "error": "boom"}])
     assert "| best | 3 |" in md and "m1" in md and "boom" in md
+
+
+def test_trimmed_rel_rms_in_every_batch_output(tmp_path):
+    """One quick task, collected: the trimmed relative RMS is in the record, results.json,
+    results.csv (beside rel_rms) and summary.md (a column and a margin row of best)."""
+    done = run_task(asdict(Material("lambert", "lambert", "analytic")), "svd1", str(tmp_path),
+                    {**FAST_TASK, "images": [], "limit_threads": False})
+    assert done["status"] == "ok"
+    rec = json.loads((tmp_path / "results" / "lambert" / "svd1.json").read_text())
+    assert 0 <= rec["rel_rms_trim"] <= rec["rel_rms"]
+    assert rec["rel_rms_trim_float"] <= rec["rel_rms_float"]
+    files = collect(tmp_path)
+    (js,) = json.loads(files["json"].read_text())
+    assert js["rel_rms_trim"] == rec["rel_rms_trim"]
+    header = files["csv"].read_text().splitlines()[0].split(",")
+    assert header.index("rel_rms_trim") == header.index("rel_rms") + 1 and "rel_rms_trim_float" in header
+    (row,) = csv.DictReader(io.StringIO(files["csv"].read_text()))
+    assert float(row["rel_rms_trim"]) == pytest.approx(rec["rel_rms_trim"])
+    md = files["summary"].read_text()
+    assert "| rel RMS | rel RMS trimmed |" in md and "worst 0.1 %" in md
+    recs = [{"material": f"m{i}", "dataset": "d", "method": meth, "status": "ok", "rel_rms": 1.0,
+             "rel_rms_trim": t} for i, (a, b) in enumerate([(0.1, 0.2), (0.3, 0.2)]) for meth, t in
+            (("best", a), ("paper", b))]
+    md = summary_markdown(recs)
+    assert "| d | paper | rel RMS trimmed | 0.000 [-0.050, 0.050] | 1 / 2 | m1 |" in md
 
 
 def test_load_records_prefers_success(tmp_path):

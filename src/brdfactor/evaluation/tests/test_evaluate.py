@@ -39,8 +39,12 @@ def test_evaluate_analytic_finite_and_self_exact():
     fac = m.fit(open_source("ggx-aniso"), seed=0, samples=8000)
     assert fac.texel_count == TEXEL_BUDGET
     r = evaluate(open_source("ggx-aniso"), fac, validation=4000, image_size=32)
-    for k in ("rel_rms", "log_rmse", "cos_rmse", "max_rel", "rel_rms_float", "psnr_sphere", "flip_sphere"):
+    for k in ("rel_rms", "rel_rms_trim", "log_rmse", "cos_rmse", "max_rel", "rel_rms_float", "rel_rms_trim_float",
+              "psnr_sphere", "flip_sphere"):
         assert math.isfinite(r[k]), k
+    for q in ("", "_float"):  # the flat figures are the validation set's; trimmed ≤ full
+        assert r["rel_rms_trim" + q] == r["validation"]["8bit" if not q else "float"]["rel_rms_trim"]
+        assert r["rel_rms_trim" + q] <= r["rel_rms" + q]
     assert r["validation"]["8bit"]["count"] > 0.99 * 3 * 4000  # GGX is > 0 above the horizon
     # the paper's model: linear lookups of unorm8 texels, plus alpha
     assert r["storage_bytes"] == fac.storage_bytes(8) == 3 * TEXEL_BUDGET + 12

@@ -48,9 +48,34 @@ def test_a_ten_percent_overestimate_scores_its_known_errors(measured):
     r = evaluate(src, Scaled(src), validation=3000, images=())
     for suffix in ("", "_float"):
         assert r["rel_rms" + suffix] == pytest.approx(0.1, rel=1e-9)
+        assert r["rel_rms_trim" + suffix] == pytest.approx(0.1, rel=1e-9)  # no outliers: the same
         assert r["max_rel" + suffix] == pytest.approx(0.1, rel=1e-9)
         assert r["log_rmse" + suffix] == pytest.approx(math.log(1.1), rel=1e-9)
     assert r["validation"]["float"]["count"] == 3 * (500 if measured else 3000)
+
+
+class Spiked(Scaled):
+    """1.1 × a source, and 1000 × on the first *spikes* pairs of every call."""
+
+    def __init__(self, src, spikes):
+        super().__init__(src)
+        self.spikes = spikes
+
+    def eval(self, wi, wo, *, check=True, quantize=None):
+        out = super().eval(wi, wo, check=check, quantize=quantize)
+        out[:self.spikes] *= 1000 / 1.1
+        return out
+
+
+def test_trimmed_rel_rms_leaves_out_the_worst_tenth_of_a_percent_of_pairs():
+    """5,000 fresh pairs, the worst 5 (0.1 %) 1000× off: rel RMS is theirs, the trimmed
+    figure (8-bit and float) the others' 0.1; a sixth spike stays in."""
+    src = Blinn()
+    r = evaluate(src, Spiked(src, 5), validation=5000, images=())
+    for suffix in ("", "_float"):
+        assert r["rel_rms" + suffix] > 10
+        assert r["rel_rms_trim" + suffix] == pytest.approx(0.1, rel=1e-9)
+    assert evaluate(src, Spiked(src, 6), validation=5000, images=())["rel_rms_trim"] > 10
 
 
 def test_evaluate_error_is_against_fresh_evaluations_of_the_source():

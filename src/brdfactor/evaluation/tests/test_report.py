@@ -117,6 +117,9 @@ def test_metrics_table(built):
         assert marked == [m for m in METHODS if data[m][key] == best], key
     # the numbers are the evaluation's: the homomorphic fit beats 1-term SVD on satin
     assert data["paper"]["rel_rms"] < data["svd1"]["rel_rms"]
+    # the trimmed relative RMS beside the full one (the evaluation's figure, never above it)
+    assert names[names.index("rel RMS") + 1] == "rel RMS trimmed"
+    assert all(0 <= data[m]["rel_rms_trim"] <= data[m]["rel_rms"] for m in METHODS)
     assert data["paper"]["psnr"] > data["svd1"]["psnr"]
 
 
@@ -130,6 +133,13 @@ def test_metrics_table_best_unit():
     assert b[col["rel_rms"]][2] == "best" and a[col["rel_rms"]][2] is None
     assert a[col["psnr"]][2] == "best" and b[col["psnr"]][2] is None
     assert b[col["storage_bytes"]][0] == "—" and a[col["storage_bytes"]][2] is None  # one value: no contest
+    assert a[col["rel_rms_trim"]][0] == "—"  # a figure the results lack: a dash, no error
+    # Venus columns go after the sphere's image columns, whatever precedes them
+    html = report.metrics_table({"a": {"psnr_venus": 30.0}})
+    p = _Page()
+    p.feed(html)
+    names = [c[0] for c in p.rows[0]]
+    assert names[names.index("ꟻLIP") + 1:names.index("ꟻLIP") + 3] == ["PSNR Venus (dB)", "ꟻLIP Venus"]
 
 
 def _chromium():

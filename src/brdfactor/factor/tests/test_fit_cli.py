@@ -1,4 +1,6 @@
 """``brdfactor fit``: writes a loadable factor file and a summary; bad input writes nothing."""
+import re
+
 import numpy as np
 
 from brdfactor.cli.main import main
@@ -14,6 +16,9 @@ def test_cli_fit_writes_a_loadable_file(tmp_path, capsys):
     assert rc == 0 and out.is_file()
     text = capsys.readouterr().out
     assert "rel RMS" in text and "alpha (RGB)" in text and "wrote" in text
+    # the trimmed relative RMS beside the full one, on every error line
+    err_lines = [ln for ln in text.splitlines() if "rel RMS" in ln]
+    assert err_lines and all(re.search(r"rel RMS \S+ \(trimmed \S+\)  log RMSE", ln) for ln in err_lines)
     fac = load(out)
     wi, wo = sample_pairs(500, seed=1)
     # a Lambertian BRDF is exactly representable: constant textures
