@@ -28,6 +28,11 @@ two textures, :data:`TEXEL_BUDGET` = 2 × 32 × 32 = 2048 texels per colour chan
 ``nmf-vh``         the same in the paper's own view/half-vector parameterisation (ωo, h);
 ``nmf-hd``         the same in the half/difference frame (h, d) — on dense data the
                    strongest of the three (gold-paint sphere PSNR 31.8 dB vs 26.5 and 15.6).
+``ggx1``           what users pick instead, **at its own storage** (a dozen float32
+                   numbers, no textures): Lambert + one GGX lobe fitted in log space
+                   (Ngan et al. 2005; :mod:`brdfactor.baselines.ngan2005`), anisotropic
+                   (αx, αy) when the source is;
+``ggx2``           the same with two GGX lobes.
 =================  =====================================================================
 
 Each :class:`Method` has ``fit(source, seed=0) -> BRDFSource``; the model has
@@ -45,6 +50,8 @@ from dataclasses import dataclass, field
 
 from ..base.registry import Registry
 from ..baselines import get_baseline
+from ..baselines.ngan2005 import REFERENCE as _NGAN
+from ..baselines.ngan2005 import fit_ngan2005
 from ..errors import InputError
 from ..factor.fit import fit as fit_factors
 from ..base.source import require_source
@@ -123,12 +130,13 @@ class Method:
         Registry key (``paper``, ``best``, ``svd1``, ...).
     description : str
         One line for tables and reports.
-    family : {"homomorphic", "separable"}
-        :func:`brdfactor.factor.fit` (a FactoredBRDF) or a baseline of
-        :mod:`brdfactor.baselines` (a SeparableBRDF).
+    family : {"homomorphic", "separable", "analytic-fit"}
+        :func:`brdfactor.factor.fit` (a FactoredBRDF), a baseline of
+        :mod:`brdfactor.baselines` (a SeparableBRDF), or an analytic model fitted by
+        :func:`brdfactor.baselines.ngan2005.fit_ngan2005` (a MicrofacetFit).
     options : dict
-        Keyword arguments of the fit (homomorphic) or of ``Baseline.fit`` plus
-        ``"baseline"`` (the baseline's registry name).
+        Keyword arguments of the fit (homomorphic, analytic-fit) or of ``Baseline.fit``
+        plus ``"baseline"`` (the baseline's registry name).
     reference : str
         The paper the method comes from.
     scattered_options : dict
@@ -158,21 +166,24 @@ class Method:
         seed : int
             Seeds sampling, folds and initialisation: same seed, same model.
         samples : None, int or SampleSet
-            Homomorphic methods only: the fit samples (default: the measurements of
-            a measured source, else 200 000 random pairs). Separable baselines
-            sample the source on their texel grid and ignore it.
+            Homomorphic and analytic-fit methods: the fit samples (default: the
+            measurements of a measured source, else 200 000 random pairs, 50 000 for
+            analytic fits). Separable baselines sample the source on their texel grid
+            and ignore it.
         progress : bool
             tqdm bars inside the fit.
 
         Returns
         -------
-        FactoredBRDF or SeparableBRDF
+        FactoredBRDF, SeparableBRDF or MicrofacetFit
             With ``meta["method"]`` and ``meta["fit_time_s"]`` (wall seconds).
         """
         src = require_source(source, f"method {self.name}")
         t0 = time.perf_counter()
         if self.family == "homomorphic":
             model = self._fit_homomorphic(src, seed, samples, progress)
+        elif self.family == "analytic-fit":
+            model = fit_ngan2005(src, seed=seed, samples=samples, progress=progress, **self.options_for(src))
         else:
             model = self._fit_separable(src, seed)
         model.meta["fit_time_s"] = time.perf_counter() - t0
@@ -263,6 +274,11 @@ METHODS = Registry("method", (
     _separable("nmf-hd", f"{NMF_TERMS}-term NMF in the Gram–Schmidt half/difference frame (h, d) at equal "
                "storage (16×16): the strongest NMF here on dense data", "lawrence2004-nmf", NMF_TERMS,
                "halfdiff", _LAWRENCE),
+    Method("ggx1", "Lambert + 1 GGX lobe (height-correlated Smith, Schlick; anisotropic when the source is), "
+           "RGB, fitted in log space from several starts: what users pick instead (own storage)",
+           "analytic-fit", {"lobes": 1}, _NGAN),
+    Method("ggx2", "Lambert + 2 GGX lobes, fitted in log space from several starts and from the 1-lobe fit "
+           "(own storage)", "analytic-fit", {"lobes": 2}, _NGAN),
 ), key=lambda m: m.name, describe=lambda m: m.description)
 
 #: the methods of a default comparison (a report's default is
