@@ -204,17 +204,32 @@ def savez_atomic(path: str | os.PathLike, *, compress: bool = True, **arrays) ->
             save(fh, **arrays)
 
 
-def load_npz(path: str | os.PathLike):
-    """Load a user ``.npz`` safely (``allow_pickle=False``), naming the file on failure."""
+def path_exists(path) -> bool:
+    """``Path(path).exists()``, False for names the OS refuses (too long, NUL bytes, ...)."""
+    try:
+        return Path(path).exists()
+    except (OSError, ValueError):
+        return False
 
+
+def require_regular_file(path, what: str = "a file") -> Path:
+    """*path* as a Path if it is an existing regular file; else a :class:`FileFormatError`
+    (no such file, a folder, or a device/FIFO/socket, which could block or never end)."""
     path = Path(path)
     try:
         st = path.stat()
     except (OSError, ValueError):
         raise FileFormatError(path, "no such file") from None
     if not stat.S_ISREG(st.st_mode):
-        raise FileFormatError(path, "is a folder, not an .npz file" if stat.S_ISDIR(st.st_mode)
+        raise FileFormatError(path, f"is a folder, not {what}" if stat.S_ISDIR(st.st_mode)
                               else "not a regular file (a device, FIFO or socket): refused")
+    return path
+
+
+def load_npz(path: str | os.PathLike):
+    """Load a user ``.npz`` safely (``allow_pickle=False``), naming the file on failure."""
+
+    path = require_regular_file(path, "an .npz file")
     try:
         with np.load(path, allow_pickle=False) as z:
             return {k: z[k] for k in z.files}

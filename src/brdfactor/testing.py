@@ -10,8 +10,11 @@ well (test-level and module-level, e.g. ``pytest.importorskip``: the hooks in
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+import shutil
+import subprocess
 from pathlib import Path
 
 #: environment variable that turns skips into failures (CI)
@@ -115,3 +118,28 @@ def shared_path(*parts: str) -> Path:
     if not p.exists():
         unavailable(f"shared data {p} is absent")
     return p
+
+
+@contextlib.contextmanager
+def xvfb_display(screen: str = "640x480x24"):
+    """A virtual X display for window tests: yields its ``DISPLAY`` name (``":N"``); skips
+    (or, in CI, fails) when Xvfb is not installed; stops the server afterwards."""
+    exe = shutil.which("Xvfb")
+    if exe is None:
+        unavailable("Xvfb is not installed")
+    r, w = os.pipe()
+    proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", screen, "-nolisten", "tcp"],
+                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    try:
+        with os.fdopen(r) as fh:
+            display = fh.readline().strip()
+        if not display:
+            unavailable("Xvfb did not report a display")
+        yield f":{display}"
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()

@@ -15,6 +15,7 @@ import math
 import os
 from pathlib import Path
 
+from .._io import check_output_path
 from ..errors import SpecError
 
 #: the most pixels of an image (4096x4096): bounds the memory (GPU targets, G-buffers,
@@ -56,21 +57,21 @@ def parse_exposure(text, option: str = "--exposure"):
 
 
 def check_output(path, option: str = "-o", suffixes=(".png",)) -> Path:
-    """Refuse, before any work, an output that cannot be written: a wrong suffix, an
-    existing folder, a parent that is a file, a folder without write permission.
+    """Refuse, before any work, an output that cannot be written: a wrong suffix, what
+    :func:`brdfactor._io.check_output_path` refuses (an existing folder, a parent that is a
+    file, an invalid path), a folder without write permission, an over-long name.
     (Missing parent folders are fine: they are created.)"""
     text = os.fspath(path)
     p = Path(text)
     if suffixes and p.suffix.lower() not in suffixes:
         raise SpecError(f"{option} {text!r}: the output must be a {' or '.join(suffixes)} file")
+    if text.endswith(os.sep):
+        raise SpecError(f"{option} {text!r}: is a folder; give a file name")
+    check_output_path(p)  # what atomic_path would refuse: a folder, a parent that is a file, ...
     try:
-        if p.is_dir() or text.endswith(os.sep):
-            raise SpecError(f"{option} {text!r}: is a folder; give a file name")
         parent = p.parent
         while not parent.exists():
             parent = parent.parent
-        if not parent.is_dir():
-            raise SpecError(f"{option} {text!r}: cannot write: {parent} is a file, not a folder")
         if not os.access(parent, os.W_OK | os.X_OK):
             raise SpecError(f"{option} {text!r}: cannot write into {parent} (permission denied)")
         if len(p.name.encode()) > 200:
@@ -80,7 +81,7 @@ def check_output(path, option: str = "-o", suffixes=(".png",)) -> Path:
     return p
 
 
-def check_output_folder(path, option: str = "-o") -> Path:
+def check_writable_folder(path, option: str = "-o") -> Path:
     """Refuse an output *folder* that exists as a file or cannot be created or written."""
     text = os.fspath(path)
     p = Path(text)

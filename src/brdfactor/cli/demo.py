@@ -39,7 +39,7 @@ from ..render.metrics import compare, flip
 from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
 from ..render.renderer import Renderer
 from ..render.scene import auto_exposure, tonemap
-from ._options import check_output_folder, one_line_errors, parse_exposure, parse_size
+from ._options import check_writable_folder, one_line_errors, parse_exposure, parse_size
 from .render import parse_camera, parse_light
 
 EXAMPLES = """\
@@ -112,7 +112,7 @@ def _config(args) -> FitConfig:
 def _prepare(args) -> tuple:
     """Every input checked (and the mesh built) before any work or output.
     -> ``(out, source, config, (w, h), exposure, mesh or None)``."""
-    out = check_output_folder(args.out)
+    out = check_writable_folder(args.out)
     w, h = parse_size(args.size)
     exposure = parse_exposure(args.exposure)
     parse_camera(DEMO_CAMERA, w, h)

@@ -3,17 +3,17 @@ in a fresh folder beside the shared data (``view`` in a virtual X display, where
 its window and runs until stopped)."""
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shlex
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from brdfactor.testing import shared_root, unavailable
+from brdfactor.testing import shared_root, unavailable, xvfb_display
 
 README = Path(__file__).resolve().parents[3] / "README.md"
 #: seconds a tour line may take (the report fits and sweeps two materials)
@@ -30,18 +30,6 @@ def tour_lines() -> list:
         if line.startswith("brdfactor "):
             lines.append(line)
     return lines
-
-
-def _xvfb():
-    exe = shutil.which("Xvfb")
-    if exe is None:
-        unavailable("Xvfb is not installed")
-    r, w = os.pipe()
-    proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
-                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.close(w)
-    with os.fdopen(r) as fh:
-        return proc, f":{fh.readline().strip()}"
 
 
 def test_the_tour_has_every_command():
@@ -61,12 +49,11 @@ def test_the_readme_tour_runs_as_written(tmp_path):
     work.mkdir()
     entry = [sys.executable, "-c", "import sys; from brdfactor.cli.main import main; sys.exit(main())"]
     env = dict(os.environ, XDG_RUNTIME_DIR=os.environ.get("XDG_RUNTIME_DIR", str(tmp_path)))
-    display = None
-    try:
+    with contextlib.ExitStack() as stack:
         for line in tour_lines():
             args = shlex.split(line)[1:]
             if args[0] == "view":
-                display, name = _xvfb()
+                name = stack.enter_context(xvfb_display("1280x1024x24"))
                 proc = subprocess.Popen(entry + args, cwd=work, env=dict(env, DISPLAY=name),
                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                 try:  # a window that stays open until its user quits: running is success
@@ -79,10 +66,6 @@ def test_the_readme_tour_runs_as_written(tmp_path):
             r = subprocess.run(entry + args, cwd=work, env=env, capture_output=True, text=True,
                                timeout=LINE_TIMEOUT_S)
             assert r.returncode == 0, f"{line}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
-    finally:
-        if display is not None:
-            display.terminate()
-            display.wait(timeout=10)
     for made in ("dirs.npz", "f.npz", "satin.bfac", "leather.bfac", "satin.png", "shader/wgsl", "shader/glsl",
                  "report/index.html", "batch", "bench-sources.json"):
         assert (work / made).exists(), made

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._io import path_exists
 from ...errors import FileFormatError, InputError, SpecError, unknown_choice
 from .builtin import ENVIRONMENTS, BuiltinEnv
 from .envmap import EnvMap, direction_to_uv, rotation_y, uv_to_direction
@@ -83,16 +84,9 @@ def _number(spec: str, key: str, value) -> float:
     return x
 
 
-def _exists(path: Path) -> bool:
-    try:
-        return path.exists()
-    except (OSError, ValueError):
-        return False
-
-
 def _split(text: str) -> tuple:
     """``(name or path, options text)``; a path that exists as given keeps its ``?``."""
-    if "?" in text and not _exists(Path(text)):
+    if "?" in text and not path_exists(Path(text)):
         base, _, rest = text.rpartition("?")
         return base, rest
     return text, ""
@@ -137,7 +131,7 @@ def get_envmap(spec, *, rotate: float | None = None, intensity: float | None = N
 
 def _resolve(text: str, base: str, options: dict) -> EnvMap:
     path = Path(base)
-    if base in ENVIRONMENTS and not _exists(path):
+    if base in ENVIRONMENTS and not path_exists(path):
         height = options.get("height")
         if height is not None:
             h = _number(text, "height", height)
@@ -150,7 +144,7 @@ def _resolve(text: str, base: str, options: dict) -> EnvMap:
             raise SpecError(str(exc)) from None
     if "height" in options:
         raise SpecError(f"environment spec {text!r}: height applies to built-in environments only")
-    if _exists(path) or path.suffix.lower() in SUFFIXES:
+    if path_exists(path) or path.suffix.lower() in SUFFIXES:
         return read_envmap(path)
     shown = base if len(base) <= 80 else base[:77] + "..."
     raise unknown_choice("environment", shown, envmap_names() + ["<path to .hdr/.exr/.pfm>"])

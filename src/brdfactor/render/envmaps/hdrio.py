@@ -31,12 +31,11 @@ from __future__ import annotations
 
 import os
 import re
-import stat
 from pathlib import Path
 
 import numpy as np
 
-from ..._io import atomic_path
+from ..._io import atomic_path, require_regular_file
 from ..._optional import require
 from ...errors import FileFormatError, InputError
 
@@ -80,13 +79,7 @@ def read_linear_image(path: str | os.PathLike) -> np.ndarray:
 
 
 def _head(path: Path) -> bytes:
-    try:
-        st = path.stat()
-    except (OSError, ValueError):
-        raise FileFormatError(path, "no such file") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise FileFormatError(path, "is a folder, not an image" if stat.S_ISDIR(st.st_mode)
-                              else "not a regular file (a device, FIFO or socket): refused")
+    require_regular_file(path, "an image")
     try:
         with open(path, "rb") as fh:
             return fh.read(16)

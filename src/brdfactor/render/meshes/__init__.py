@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from ..._io import path_exists
 from ...base.registry import Registry
 from ...errors import SpecError, unknown_choice
 from ...testing import shared_root
@@ -139,14 +140,6 @@ def _parse_params(spec: str, text: str, allowed) -> dict:
     return params
 
 
-def _exists(path: Path) -> bool:
-    """``path.exists()``, False for names the OS refuses (too long, NUL bytes...)."""
-    try:
-        return path.exists()
-    except (OSError, ValueError):
-        return False
-
-
 def _target(spec, tri: str) -> int:
     """The ``N`` of ``SPEC@N``: an integer within 1..MAX_TRIANGLES."""
     try:
@@ -175,7 +168,7 @@ def get_mesh(spec, *, normalize: bool = True) -> Mesh:
     if not text:
         raise SpecError("empty mesh spec; give a mesh file or a name: " + ", ".join(mesh_names()))
     target = None
-    if "@" in text and not _exists(Path(text)):
+    if "@" in text and not path_exists(Path(text)):
         text, _, tri = text.rpartition("@")
         target = _target(spec, tri)
     mesh = _resolve(text, normalize)
@@ -186,7 +179,7 @@ def get_mesh(spec, *, normalize: bool = True) -> Mesh:
 
 def _resolve(text: str, normalize: bool) -> Mesh:
     path = Path(text)
-    if _exists(path) or path.suffix.lower() in (".obj", ".ply", ".stl", ".off", ".glb", ".gltf"):
+    if path_exists(path) or path.suffix.lower() in (".obj", ".ply", ".stl", ".off", ".glb", ".gltf"):
         return load_mesh(path, normalize=normalize)
     name, _, rest = text.partition(":")
     if name in BUILTIN:

@@ -1,7 +1,6 @@
 """``brdfactor view``: the event-driven state, and a real window under Xvfb that draws
 a non-empty frame (read back from the presented canvas texture)."""
 import os
-import shutil
 import subprocess
 import sys
 
@@ -9,7 +8,7 @@ import numpy as np
 import pytest
 
 from brdfactor.cli.view import EXPOSURE_STEP, ViewState
-from brdfactor.testing import unavailable
+from brdfactor.testing import xvfb_display
 
 from .scenes import smooth_texture
 
@@ -60,25 +59,8 @@ def test_orbit_light_drag_materials_and_exposure():
 
 @pytest.fixture
 def xvfb():
-    exe = shutil.which("Xvfb")
-    if exe is None:
-        unavailable("Xvfb is not installed")
-    r, w = os.pipe()
-    proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", "640x480x24", "-nolisten", "tcp"],
-                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.close(w)
-    try:
-        with os.fdopen(r) as fh:
-            display = fh.readline().strip()
-        if not display:
-            pytest.fail("Xvfb did not report a display")
-        yield f":{display}"
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    with xvfb_display() as display:
+        yield display
 
 
 @pytest.mark.gpu
