@@ -121,3 +121,25 @@ def test_large_interpolated_sample_sets_validate_on_held_out_measurements():
     assert val["float"]["count"] >= 3 * 4000  # about 5000 measurements, 3 channels
     assert val["float"]["rel_rms"] <= TOL["planted_fit"] * 10  # exactly representable data
     assert "interpolant" not in src.__dict__  # never built
+
+
+def test_held_out_validation_is_an_independent_refit_without_the_held_out_rows():
+    """The held-out validation of a large interpolated sample set equals, by hand: the
+    same fold of kfold_rows held out, a fit of the other measurements alone, its error on
+    the held-out ones (a misfit, so training on the held-out rows too would differ)."""
+    from brdfactor.directions import sample_pairs
+    from brdfactor.factor.cv import kfold_rows
+    from brdfactor.formats.scattered import ScatteredSource
+
+    wi, wo = sample_pairs(60_000, seed=6)
+    f = Blinn().eval(wi, wo)
+    src = ScatteredSource(SampleSet(wi, wo, f), "big set", reciprocal=False)
+    opts = dict(layout="pqp", resolution=6, lam=0.1, progress=False)
+    val = fit(src, validation=6000, **opts).report.errors["validation"]
+    test = kfold_rows(np.arange(len(wi)), 10, seed=0)[0]
+    train = np.setdiff1d(np.arange(len(wi)), test)
+    alone = fit(SampleSet(wi[train], wo[train], f[train]), validation=0, **opts)
+    mine = errors(alone.eval(wi[test], wo[test]), f[test], None, wi[test], wo[test])
+    assert val["float"]["count"] == mine["count"]
+    np.testing.assert_allclose(val["float"]["rel_rms"], mine["rel_rms"], rtol=1e-6)
+    assert val["float"]["rel_rms"] > 0.01
