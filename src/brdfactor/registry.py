@@ -131,9 +131,10 @@ def show_spec(text: str) -> str:
     return f"{text[:60]!r}... ({len(text)} characters)"
 
 
-def _key_values(text: str, what: str, spec: str, form: str = "name=value") -> dict:
+def parse_key_values(text: str, what: str, spec: str, form: str = "name=value") -> dict:
     """``"a=1,b=2"`` -> ``{"a": "1", "b": "2"}``; empty items skipped; a key given
-    twice or an item without ``=`` is a :class:`SpecError` naming it."""
+    twice or an item without ``=`` is a :class:`SpecError` naming it. The one parser of
+    the ``name=value,...`` lists of specs (models, reader options, meshes, environments)."""
     out = {}
     for item in text.split(","):
         item = item.strip()
@@ -160,7 +161,7 @@ def parse_model_spec(spec: str):
     if not m:
         raise SpecError(f"not a model spec: {show_spec(spec)} (expected MODEL:param=value,...)")
     name, rest = m.group(1), m.group(2)
-    return name, (_key_values(rest, "model spec", spec, "param=value") if rest else {})
+    return name, (parse_key_values(rest, "model spec", spec, "param=value") if rest else {})
 
 
 def parse_reader_options(fmt: Format, text: str | None, spec: str = "") -> dict:
@@ -169,7 +170,7 @@ def parse_reader_options(fmt: Format, text: str | None, spec: str = "") -> dict:
     if text is None:
         return {}
     spec = spec or text
-    given = _key_values(text, "reader options of", spec)
+    given = parse_key_values(text, "reader options of", spec)
     if not given:
         raise SpecError(f"{show_spec(spec)}: nothing after '?' (expected ?name=value,...)")
     valid = fmt.options or {}

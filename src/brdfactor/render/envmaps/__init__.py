@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..._io import path_exists
+from ...registry import parse_key_values
 from ...errors import FileFormatError, InputError, SpecError, unknown_choice
 from .builtin import ENVIRONMENTS, BuiltinEnv
 from .envmap import EnvMap, direction_to_uv, rotation_y, uv_to_direction
@@ -60,16 +61,10 @@ def envmap_names() -> list:
 
 
 def _parse_options(spec: str, text: str) -> dict:
-    options = {}
-    for item in filter(None, (s.strip() for s in text.split(","))):
-        if "=" not in item:
-            raise SpecError(f"environment spec {spec!r}: {item!r} is not option=value")
-        k, v = (s.strip() for s in item.split("=", 1))
+    options = parse_key_values(text, "environment spec", spec, "option=value")
+    for k in options:
         if k not in OPTIONS:
             raise unknown_choice("environment option", k, OPTIONS)
-        if k in options:
-            raise SpecError(f"environment spec {spec!r}: {k} is given twice")
-        options[k] = v
     return options
 
 

@@ -28,6 +28,7 @@ from typing import Callable
 
 from ..._io import path_exists
 from ...base.registry import Registry
+from ...registry import parse_key_values
 from ...errors import SpecError, unknown_choice
 from ...testing import shared_root
 from ..mesh import Mesh
@@ -125,14 +126,9 @@ def mesh_names() -> list:
 
 def _parse_params(spec: str, text: str, allowed) -> dict:
     params = {}
-    for item in filter(None, (s.strip() for s in text.split(","))):
-        if "=" not in item:
-            raise SpecError(f"mesh spec {spec!r}: {item!r} is not param=value")
-        k, v = (s.strip() for s in item.split("=", 1))
+    for k, v in parse_key_values(text, "mesh spec", spec, "param=value").items():
         if k not in allowed:
             raise unknown_choice(f"parameter of mesh {spec.split(':')[0]!r}", k, allowed)
-        if k in params:
-            raise SpecError(f"mesh spec {spec!r}: {k} is given twice")
         try:
             params[k] = int(v)
         except ValueError:
