@@ -160,8 +160,9 @@ def _modes(fac, texture_format: str, tabulated: bool) -> tuple:
     materials = {"factored": fac, "lambert": LambertMaterial([0.8, 0.8, 0.8])}
     formats = {"factored": texture_format}
     if texture_format != "unorm8":  # the linear 8-bit twin (same texels): the cost of decoding
-        materials["factored_unorm8"] = FactoredBRDF(fac.textures, fac.alpha, fac.layout, fac.maps,
-                                                    name=f"{fac.name} (linear)", interpolation="linear")
+        materials["factored_unorm8"] = FactoredBRDF(fac.textures, fac.alphas, fac.layout, fac.maps,
+                                                    name=f"{fac.name} (linear)", interpolation="linear",
+                                                    kd=fac.kd)
         formats["factored_unorm8"] = "unorm8"
     if tabulated:
         materials["tabulated"] = tabulate(fac)

@@ -155,7 +155,8 @@ def run(args) -> int:
     summary = {
         "material": args.material, "layout": fac.layout.name, "resolution": res,
         "mesh": where, "exposure": exposure, "exposure_mode": "auto" if args.exposure == "auto" else "fixed",
-        "lam": fac.meta.get("lam", lam), "alpha": fac.alpha.tolist(),
+        "lam": fac.meta.get("lam", lam), "alpha": (fac.alphas[0] if len(fac.alphas) == 1 else fac.alphas).tolist(),
+        "kd": fac.kd.tolist(),
         "storage_bytes_8bit": fac.storage_bytes(8), "fit_seconds": t_fit,
         "fit_errors": fac.meta.get("errors", {}), "render": where, "size": [w, h],
         "gpu_frame_ms": frame_ms, "render_seconds": t_render, "exact_seconds": t_exact,
@@ -220,7 +221,7 @@ def _print_summary(args, source, fac, summary: dict, metrics: dict, out: Path, s
     print(f"  material       {source.name} ({args.material})")
     r = summary["resolution"]
     print(f"  factorization  α·p·q·p, 2 maps {f'{r}×{r}' if isinstance(r, int) else r}, "
-          f"{fac.storage_bytes(8):,} bytes at 8 bit, α = {np.array2string(fac.alpha, precision=4)}")
+          f"{fac.storage_bytes(8):,} bytes at 8 bit, {fac.formula()}, α = {np.array2string(fac.alphas, precision=4)}")
     print(f"  fit            {t_fit:.2f} s" + (f", validation (8-bit maps): relative RMS {rel:.3f}, "
                                                 f"log RMSE {logr:.3f}" if rel is not None else ""))
     print(f"  render         {summary['render']}, {w}×{h}, exposure {summary['exposure']:.3g}"

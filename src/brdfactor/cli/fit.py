@@ -90,7 +90,11 @@ def summary(fac) -> str:
                      f"{[round(o[-1], 6) for o in objective]}")
     lines.append(f"  time: samples {t.get('samples_s', 0):.2f} s, solve {t.get('solve_s', 0):.2f} s, "
                  f"total {t.get('total_s', 0):.2f} s")
-    lines.append(f"  alpha (RGB): {', '.join(f'{a:.6g}' for a in fac.alpha)}")
+    for k, row in enumerate(fac.alphas):
+        term = f" of term {k + 1}" if len(fac.alphas) > 1 else ""
+        lines.append(f"  alpha{term} (RGB): {', '.join(f'{a:.6g}' for a in row)}")
+    if fac.has_kd:
+        lines.append(f"  kd (RGB): {', '.join(f'{a:.6g}' for a in fac.kd)}")
     return "\n".join(lines)
 
 

@@ -381,7 +381,7 @@ def _stage_metrics(plan: _Plan, work: _Work):
             "fit_s": r.get("fit_time_s")}
         fac = work.approxs[m.name]
         if isinstance(fac, FactoredBRDF):
-            work.mat["methods"][m.name]["alpha"] = [float(a) for a in np.asarray(fac.alpha).reshape(-1)]
+            work.mat["methods"][m.name]["alpha"] = [float(a) for a in np.asarray(fac.alphas).reshape(-1)]
     work.mat["validation"] = work.results[plan.methods[0].name]["validation"].get("kind", "")
 
 

@@ -2,14 +2,14 @@ r"""brdfactor's factor file (``.bfac``): the format, and the writer.
 
 The reader (:func:`brdfactor.factor.io.load`) validates everything this module writes.
 
-The ``.bfac`` format, version 1
--------------------------------
+The ``.bfac`` format, versions 1 and 2
+--------------------------------------
 One file holds one :class:`~brdfactor.factor.model.FactoredBRDF` exactly (float64
 textures are kept bit for bit). All integers are little-endian::
 
     offset  size  field
     0       10    magic  b"BRDFACTOR\0"
-    10      2     uint16 format version (1)
+    10      2     uint16 format version (1, or 2 for a model with kd or several terms)
     12      2     uint16 flags (0; reserved, must be 0)
     14      4     uint32 L, length of the header in bytes (at most 16 MiB)
     18      4     uint32 CRC-32 (zlib.crc32) of the header bytes
@@ -21,12 +21,14 @@ Header keys (all required but "created_by"; unknown keys are ignored, for forwar
 compatibility)::
 
     "format":   "brdfactor.factor"
-    "version":  1                      (equal to the binary version field)
+    "version":  1 or 2                 (equal to the binary version field)
     "name":     str                    the model's name
     "layout":   {"name": str, "factors": [[projection, texture index], ...],
                  "texture_names": [str, ...]}          (Layout.to_dict)
     "maps":     [map spec, ...]        one per texture, e.g. "parabolic:shrink=0.875"
-    "alpha":    [R, G, B]              finite, > 0 (JSON numbers, exact repr)
+    "alpha":    [R, G, B]              finite, > 0 (JSON numbers, exact repr); version 2:
+                [[R, G, B], ...]       one per term of the layout (its "terms" list, Layout.to_dict)
+    "kd":       [R, G, B]              version 2 only: the additive diffuse term, finite, >= 0
     "interpolation": "linear" | "log"  optional (absent: "linear"), FactoredBRDF.interpolation
     "textures": [{"name": str, "shape": [H, W, 3],
                   "dtype": "<f8" | "<f4", "encoding": "raw" | "zlib",
@@ -61,7 +63,13 @@ from .._version import __version__
 from ..errors import InputError
 
 MAGIC = b"BRDFACTOR\0"
+#: the version written for a plain product (every file brdfactor 0.2 wrote)
 VERSION = 1
+#: the version written for a model with an additive kd or a sum of products: a version-1
+#: reader would ignore the unknown "kd" key and read a different model, so it must refuse it
+VERSION_SUM = 2
+#: the versions this brdfactor reads
+VERSIONS = (VERSION, VERSION_SUM)
 SUFFIX = ".bfac"
 PREFIX = struct.Struct("<10sHHII")
 MAX_HEADER = 16 << 20
@@ -75,14 +83,16 @@ PAYLOAD_ENCODINGS = ("raw", "zlib")
 # --------------------------------------------------------------------------- save
 def check_model(fac) -> None:
     # duck-typed: this module is below the model (FactoredBRDF.save calls it)
-    if not all(hasattr(fac, a) for a in ("textures", "alpha", "layout", "maps", "interpolation", "meta")):
+    if not all(hasattr(fac, a) for a in ("textures", "alphas", "kd", "layout", "maps", "interpolation", "meta")):
         raise InputError(f"expected a FactoredBRDF, got {type(fac).__name__}")
     if getattr(fac, "specular_weight", 0.0):
         raise InputError("this model adds an extra specular term, which a factor file cannot hold; "
                          "set specular_weight = 0 to save the product alone")
-    a = fac.alpha
-    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0):
-        raise InputError(f"alpha must be 3 finite positive numbers, got {a.tolist()}")
+    a = fac.alphas
+    if a.shape != (fac.layout.n_terms, 3) or not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise InputError(f"alpha must be 3 finite positive numbers per term, got {a.tolist()}")
+    if fac.kd.shape != (3,) or not np.all(np.isfinite(fac.kd)) or np.any(fac.kd < 0):
+        raise InputError(f"kd must be 3 finite numbers >= 0, got {fac.kd.tolist()}")
     for k, t in enumerate(fac.textures):
         if t.ndim != 3 or t.shape[2] != 3 or min(t.shape[:2]) < 1 or max(t.shape[:2]) > MAX_SIDE:
             raise InputError(f"texture {k} has unsupported shape {t.shape}")
@@ -111,16 +121,21 @@ def to_bytes(fac, *, dtype: str = "float64", compress: bool = False) -> bytes:
         entries.append({"name": names[k], "shape": list(t.shape), "dtype": code,
                         "encoding": "zlib" if compress else "raw", "nbytes": len(data),
                         "crc32": zlib.crc32(data)})
+    version = VERSION_SUM if (fac.has_kd or fac.layout.n_terms > 1) else VERSION
     header = {
-        "format": "brdfactor.factor", "version": VERSION, "name": str(fac.name),
+        "format": "brdfactor.factor", "version": version, "name": str(fac.name),
         "layout": fac.layout.to_dict(), "maps": [m.spec() for m in fac.maps],
-        "alpha": [float(a) for a in fac.alpha], "interpolation": fac.interpolation, "textures": entries,
+        "alpha": ([[float(a) for a in row] for row in fac.alphas] if version == VERSION_SUM
+                  else [float(a) for a in fac.alphas[0]]),
+        "interpolation": fac.interpolation, "textures": entries,
         "meta": to_jsonable(fac.meta), "created_by": f"brdfactor {__version__}",
     }
+    if version == VERSION_SUM:
+        header["kd"] = [float(k) for k in fac.kd]
     hb = json.dumps(header, allow_nan=False, sort_keys=False, indent=None).encode("utf-8")
     if len(hb) > MAX_HEADER:
         raise InputError(f"header of {len(hb)} bytes is too large (meta too big?)")
-    return PREFIX.pack(MAGIC, VERSION, 0, len(hb), zlib.crc32(hb)) + hb + b"".join(payloads)
+    return PREFIX.pack(MAGIC, version, 0, len(hb), zlib.crc32(hb)) + hb + b"".join(payloads)
 
 
 def save(fac, path, *, dtype: str = "float64", compress: bool = False) -> Path:

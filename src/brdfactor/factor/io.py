@@ -19,7 +19,7 @@ import numpy as np
 from .._io import write_bytes_atomic
 from ..errors import BRDFactorError, FileFormatError, InputError
 from .bfac import (DTYPES, MAGIC, check_model, MAX_HEADER, MAX_SIDE, MAX_TEXTURE_BYTES, PAYLOAD_ENCODINGS, PREFIX, SUFFIX,
-                   VERSION, save, to_bytes)
+                   VERSION, VERSIONS, save, to_bytes)
 from .layout import Layout
 from .layouts import LAYOUTS
 from .maps import ParabolicMap, get_map
@@ -40,8 +40,8 @@ def from_bytes(data: bytes, path="<bytes>") -> FactoredBRDF:
     _require(n >= PREFIX.size, path, f"too short for a factor file ({n} bytes)")
     magic, version, flags, hlen, hcrc = PREFIX.unpack_from(data, 0)
     _require(magic == MAGIC, path, "not a brdfactor factor file (bad magic)")
-    _require(version == VERSION, path, f"unsupported factor-file version {version} "
-                                       f"(this brdfactor reads version {VERSION})")
+    _require(version in VERSIONS, path, f"unsupported factor-file version {version} "
+                                        f"(this brdfactor reads versions {', '.join(map(str, VERSIONS))})")
     _require(flags == 0, path, f"unknown flags {flags:#06x} (expected 0)")
     _require(hlen <= MAX_HEADER, path, f"header length {hlen} is implausible")
     _require(PREFIX.size + hlen <= n, path, f"truncated: header needs {hlen} bytes, "
@@ -53,7 +53,7 @@ def from_bytes(data: bytes, path="<bytes>") -> FactoredBRDF:
     except (UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise FileFormatError(path, f"header is not valid JSON ({type(exc).__name__}: {exc})") from None
     try:
-        return _from_header(hdr, data, PREFIX.size + hlen, path)
+        return _from_header(hdr, data, PREFIX.size + hlen, path, version)
     except FileFormatError:
         raise
     except (BRDFactorError, KeyError, TypeError, ValueError, IndexError, AttributeError,
@@ -61,27 +61,47 @@ def from_bytes(data: bytes, path="<bytes>") -> FactoredBRDF:
         raise FileFormatError(path, f"invalid header or data ({type(exc).__name__}: {exc})") from None
 
 
-def _from_header(hdr, data, pos, path) -> FactoredBRDF:
+def _numbers(x, n: int) -> bool:
+    return (isinstance(x, list) and len(x) == n
+            and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in x))
+
+
+def _alpha_kd(hdr, layout, version, path):
+    """α ``(K, 3)`` and kd ``(3,)`` of a header: version 1 a single α, version 2 one per term and kd."""
+    alpha = hdr["alpha"]
+    if version == VERSION:
+        _require(layout.n_terms == 1, path, "a sum of products needs a version-2 file")
+        _require(_numbers(alpha, 3), path, "alpha must be 3 numbers")
+        alpha, kd = [alpha], [0.0, 0.0, 0.0]
+    else:
+        k = layout.n_terms
+        _require(isinstance(alpha, list) and len(alpha) == k and all(_numbers(a, 3) for a in alpha), path,
+                 f"alpha must be {k} lists of 3 numbers (one per term)")
+        kd = hdr.get("kd")
+        _require(_numbers(kd, 3), path, "kd must be 3 numbers")
+    alpha, kd = np.array(alpha, dtype=np.float64), np.array(kd, dtype=np.float64)
+    _require(np.all(np.isfinite(alpha)) and np.all(alpha > 0), path,
+             f"alpha must be finite and positive, got {alpha.tolist()}")
+    _require(np.all(np.isfinite(kd)) and np.all(kd >= 0), path, f"kd must be finite and >= 0, got {kd.tolist()}")
+    return (alpha[0] if version == VERSION else alpha), kd
+
+
+def _from_header(hdr, data, pos, path, version=1) -> FactoredBRDF:
     _require(isinstance(hdr, dict), path, "header is not a JSON object")
     for key in ("format", "version", "name", "layout", "maps", "alpha", "textures", "meta"):
         _require(key in hdr, path, f"header lacks {key!r}")
     _require(hdr["format"] == "brdfactor.factor", path, f"header format is {hdr['format']!r}")
-    _require(hdr["version"] == VERSION, path, f"header version {hdr['version']!r} disagrees "
-                                              f"with the file version {VERSION}")
+    _require(hdr["version"] == version, path, f"header version {hdr['version']!r} disagrees "
+                                              f"with the file version {version}")
     _require(isinstance(hdr["name"], str), path, "name is not a string")
     _require(isinstance(hdr["layout"], dict), path, "layout is not an object")
     layout = Layout.from_dict(hdr["layout"])
     nt = layout.n_textures
-    maps, texs, alpha, meta = hdr["maps"], hdr["textures"], hdr["alpha"], hdr["meta"]
+    maps, texs, meta = hdr["maps"], hdr["textures"], hdr["meta"]
     _require(isinstance(maps, list) and len(maps) == nt and all(isinstance(m, str) for m in maps),
              path, f"maps must be {nt} map specs")
     maps = [get_map(m) for m in maps]
-    _require(isinstance(alpha, list) and len(alpha) == 3
-             and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in alpha),
-             path, "alpha must be 3 numbers")
-    alpha = np.array(alpha, dtype=np.float64)
-    _require(np.all(np.isfinite(alpha)) and np.all(alpha > 0), path,
-             f"alpha must be finite and positive, got {alpha.tolist()}")
+    alpha, kd = _alpha_kd(hdr, layout, version, path)
     _require(isinstance(meta, dict), path, "meta is not an object")
     _require(isinstance(texs, list) and len(texs) == nt, path,
              f"layout {layout.name} needs {nt} textures, header lists "
@@ -126,7 +146,7 @@ def _from_header(hdr, data, pos, path) -> FactoredBRDF:
     interp = hdr.get("interpolation", "linear")  # absent in files of brdfactor 0.1: linear
     _require(interp in ("linear", "log"), path, f"interpolation must be 'linear' or 'log', got {interp!r}")
     return FactoredBRDF(textures, alpha, layout=layout, maps=maps, meta=meta, name=hdr["name"],
-                        interpolation=interp)
+                        interpolation=interp, kd=kd)
 
 
 def load(path) -> FactoredBRDF:

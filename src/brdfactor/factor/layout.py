@@ -4,7 +4,14 @@ A layout is a list of factors :math:`(\pi_j, t(j))`; the model is
 
 .. math:: f(\omega_i, \omega_o) \approx \alpha \prod_j T_{t(j)}\big(m_{t(j)}(\pi_j(\omega_i, \omega_o))\big)
 
-with :math:`m_t` the hemisphere map of texture *t*. Projections:
+with :math:`m_t` the hemisphere map of texture *t*. A layout may also be a **sum of
+products** (``terms``: the term of each factor),
+
+.. math:: f \approx k_d + \sum_{k=1}^{K} \alpha_k \prod_{j \in J_k} T_{t(j)}(\cdots),
+
+each term with its own textures and α (a broad and a sharp lobe, say); :func:`sum_layout`
+builds one from single-product layouts (``"pqpd+pqpd"`` in :func:`~brdfactor.factor.layouts.get_layout`).
+The additive diffuse :math:`k_d` is a property of the model, not of the layout. Projections:
 
 ``wi``  the light direction :math:`\omega_i`;
 ``wo``  the view direction :math:`\omega_o`;
@@ -54,12 +61,16 @@ class Layout:
         One name per texture ("p", "q", ...).
     description : str
         One line for help texts (not part of the layout's identity or of files).
+    terms : tuple of int
+        The product term of each factor (a sum of products, module docstring); empty:
+        one product. Terms are numbered 0..K-1 and share no texture.
     """
 
     name: str
     factors: tuple
     texture_names: tuple
     description: str = field(default="", compare=False)
+    terms: tuple = ()
 
     def __post_init__(self):
         used = sorted({t for _, t in self.factors})
@@ -69,6 +80,42 @@ class Layout:
         for p, _ in self.factors:
             if p not in PROJECTIONS:
                 raise unknown_choice("projection", p, PROJECTIONS)
+        if self.terms:
+            self._check_terms()
+
+    def _check_terms(self):
+        terms = tuple(int(k) for k in self.terms)
+        if len(terms) != len(self.factors):
+            raise InputError(f"layout {self.name}: {len(terms)} term indices for {len(self.factors)} factors")
+        if sorted(set(terms)) != list(range(max(terms) + 1)):
+            raise InputError(f"layout {self.name}: terms must be numbered 0..K-1, got {sorted(set(terms))}")
+        owner = {}
+        for (_, t), k in zip(self.factors, terms):
+            if owner.setdefault(t, k) != k:
+                raise InputError(f"layout {self.name}: texture {t} is read by terms {owner[t]} and {k}; "
+                                 "the terms of a sum share no texture")
+        object.__setattr__(self, "terms", terms if max(terms) > 0 else ())
+
+    @property
+    def n_terms(self) -> int:
+        """K, the number of product terms (1 for a plain product)."""
+        return max(self.terms) + 1 if self.terms else 1
+
+    def term_of_factor(self) -> tuple:
+        """The term of each factor, ``(len(factors),)`` ints (all 0 for one product)."""
+        return self.terms or (0,) * len(self.factors)
+
+    def term_textures(self, k: int) -> list:
+        """The textures of term *k*, in increasing order."""
+        return sorted({t for (_, t), kk in zip(self.factors, self.term_of_factor()) if kk == k})
+
+    def term_layout(self, k: int) -> "Layout":
+        """Term *k* alone, as a single-product layout with its textures renumbered 0.. in order."""
+        texs = self.term_textures(k)
+        local = {t: i for i, t in enumerate(texs)}
+        factors = tuple((p, local[t]) for (p, t), kk in zip(self.factors, self.term_of_factor()) if kk == k)
+        return Layout(f"{self.name}[{k}]" if self.terms else self.name, factors,
+                      tuple(self.texture_names[t] for t in texs))
 
     @property
     def n_textures(self) -> int:
@@ -80,14 +127,42 @@ class Layout:
         the textures read at ωi and at ωo are the same multiset, and no factor reads d
         (d(ωo, ωi) = (-dx, -dy, dz), which a free texture does not respect)."""
         tex_of = {}
-        for p, t in self.factors:
+        for p, t in self.factors:  # terms share no texture: the multiset test holds per term
             tex_of.setdefault(p, []).append(t)
         return "d" not in tex_of and sorted(tex_of.get("wi", [])) == sorted(tex_of.get("wo", []))
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "factors": [list(f) for f in self.factors],
-                "texture_names": list(self.texture_names)}
+        d = {"name": self.name, "factors": [list(f) for f in self.factors],
+             "texture_names": list(self.texture_names)}
+        if self.terms:  # only sums carry it: single products are written as before
+            d["terms"] = list(self.terms)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "Layout":
-        return cls(d["name"], tuple((str(p), int(t)) for p, t in d["factors"]), tuple(d["texture_names"]))
+        return cls(d["name"], tuple((str(p), int(t)) for p, t in d["factors"]), tuple(d["texture_names"]),
+                   terms=tuple(int(k) for k in d.get("terms", ())))
+
+
+def sum_layout(parts, name: str | None = None) -> Layout:
+    """The sum of the single-product layouts *parts*: term k is ``parts[k]``, with its
+    textures renumbered after those of the earlier terms and named with the term number
+    from the second term on (``p``, ``q``, ``r``, ``p2``, ``q2``, ...).
+
+    >>> lay = sum_layout([Layout("pp", (("wi", 0), ("wo", 0)), ("p",))] * 2)
+    >>> lay.factors, lay.terms, lay.texture_names
+    ((('wi', 0), ('wo', 0), ('wi', 1), ('wo', 1)), (0, 0, 1, 1), ('p', 'p2'))
+    """
+    parts = list(parts)
+    if not parts:
+        raise InputError("a sum layout needs at least one term")
+    factors, names, terms = [], [], []
+    for k, part in enumerate(parts):
+        if part.n_terms > 1:
+            raise InputError(f"layout {part.name} is already a sum; list its terms instead")
+        base = len(names)
+        factors += [(p, base + t) for p, t in part.factors]
+        terms += [k] * len(part.factors)
+        names += [n if k == 0 else f"{n}{k + 1}" for n in part.texture_names]
+    return Layout(name or "+".join(p.name for p in parts), tuple(factors), tuple(names),
+                  f"sum of {len(parts)} products", tuple(terms))

@@ -2,7 +2,12 @@ r"""The factored BRDF: textures, α, a layout and maps — itself a BRDF source.
 
 .. math:: f(\omega_i, \omega_o) \approx \alpha_c \prod_j T_{t(j),c}\big(m_{t(j)}(\pi_j(\omega_i, \omega_o))\big)
 
-per colour channel *c*, each lookup bilinear with clamp-to-edge exactly as the
+per colour channel *c* — or, generally, an additive diffuse term plus a sum of products
+(a layout with terms, :func:`~brdfactor.factor.layout.sum_layout`),
+
+.. math:: f \approx k_{d,c} + \sum_k \alpha_{k,c} \prod_{j \in J_k} T_{t(j),c}(\cdots),
+
+with :math:`k_d \ge 0` (default 0: the 2001 paper's pure product); each lookup bilinear with clamp-to-edge exactly as the
 renderer's shader does it (:mod:`brdfactor.factor.texture`). How the four taps combine
 is the model's ``interpolation``:
 
@@ -58,6 +63,18 @@ STORAGE_FORMATS = {"linear": ("unorm8", "float16"), "log": ("log8", "float16")}
 LOG8_PARAM_BYTES = 24
 
 
+def _alphas(alpha, n_terms: int) -> np.ndarray:
+    """α as ``(K, 3)``: a scalar or (3,) for one product, (K, 3) for a sum of K."""
+    a = np.asarray(alpha, dtype=np.float64)
+    if a.ndim == 2:
+        if a.shape != (n_terms, 3):
+            raise InputError(f"alpha must have shape ({n_terms}, 3) for {n_terms} terms, got {a.shape}")
+        return a.copy()
+    if n_terms != 1:
+        raise InputError(f"a sum of {n_terms} products needs alpha of shape ({n_terms}, 3), got {a.shape}")
+    return np.broadcast_to(a, (3,)).copy()[None, :]
+
+
 def encoding_name(quantize) -> str | None:
     """Canonical encoding of a ``quantize`` argument: None (float), "unorm8", "log8" or "float16"."""
     if quantize in (None, "none", "float32", "float64"):
@@ -79,8 +96,8 @@ class FactoredBRDF(BRDFSource):
     textures : list of (H, W, 3) arrays
         One per texture of the layout; values > 0, normally in (0, 1] (each divided
         by its maximum, the scale folded into ``alpha``).
-    alpha : (3,) array
-        Per-channel scale α (sr⁻¹).
+    alpha : (3,) array, or (K, 3) for a sum of K products
+        Per-channel scale α of each term (sr⁻¹); :attr:`alphas` is always ``(K, 3)``.
     layout : Layout or str
         Which texture each factor reads at which projection (default ``"pqp"``).
     maps : HemisphereMap, str, or list of them
@@ -89,6 +106,8 @@ class FactoredBRDF(BRDFSource):
         Provenance and diagnostics (source, λ, solver, errors, times).
     interpolation : {"linear", "log"}
         How a lookup combines its bilinear taps (module docstring).
+    kd : (3,) array, optional
+        Additive diffuse term k_d ≥ 0 (sr⁻¹), default 0.
 
     Examples
     --------
@@ -106,7 +125,7 @@ class FactoredBRDF(BRDFSource):
     measured = False
 
     def __init__(self, textures, alpha, layout="pqp", maps="parabolic", meta: dict | None = None,
-                 name: str | None = None, interpolation: str = "linear"):
+                 name: str | None = None, interpolation: str = "linear", kd=None):
         if interpolation not in INTERPOLATIONS:
             raise unknown_choice("interpolation", interpolation, INTERPOLATIONS)
         self.interpolation = interpolation
@@ -122,7 +141,10 @@ class FactoredBRDF(BRDFSource):
             if not np.all(np.isfinite(t)):
                 raise InputError(f"texture {k} has non-finite texels")
         self.textures = textures
-        self.alpha = np.broadcast_to(np.asarray(alpha, dtype=np.float64), (3,)).copy()
+        self.alphas = _alphas(alpha, self.layout.n_terms)
+        self.kd = np.zeros(3) if kd is None else np.broadcast_to(np.asarray(kd, dtype=np.float64), (3,)).copy()
+        if not np.all(np.isfinite(self.kd)) or np.any(self.kd < 0):
+            raise InputError(f"kd must be 3 finite numbers >= 0, got {self.kd.tolist()}")
         if isinstance(maps, (list, tuple)):
             self.maps = [get_map(m) for m in maps]
         else:
@@ -131,8 +153,39 @@ class FactoredBRDF(BRDFSource):
             raise InputError(f"need {self.layout.n_textures} maps, got {len(self.maps)}")
         self.meta = dict(meta or {})
         self.name = name or self.meta.get("name", f"factored-{self.layout.name}")
-        self.reciprocal = self.layout.reciprocal
-        self.isotropic = False  # a factored model is anisotropic in general
+        self.reciprocal = self.layout.reciprocal or self._reciprocal_by_maps()
+        # a factored model is anisotropic in general; isotropic when every map is polar
+        self.isotropic = all(m.dims == 1 for m in self.maps)
+
+    def _reciprocal_by_maps(self) -> bool:
+        """A ``d`` factor on a polar map reads θd, which swapping ωi and ωo keeps: reciprocal
+        when the rest is (the textures read at ωi and at ωo the same multiset)."""
+        if any(self.maps[t].dims != 1 for p, t in self.layout.factors if p == "d"):
+            return False
+        rest = [(p, t) for p, t in self.layout.factors if p != "d"]
+        return sorted(t for p, t in rest if p == "wi") == sorted(t for p, t in rest if p == "wo")
+
+    @property
+    def alpha(self) -> np.ndarray:
+        """α ``(3,)`` of a single product; a sum of products has one per term (:attr:`alphas`)."""
+        if self.alphas.shape[0] != 1:
+            raise InputError(f"{self.name!r} is a sum of {self.alphas.shape[0]} products with one α per "
+                             "term: use .alphas (K, 3)")
+        return self.alphas[0]
+
+    def formula(self) -> str:
+        """The model as text, e.g. ``kd + α·p(wi)·q(h)·p(wo) + α₂·p2(wi)·r2(d)``."""
+        names, terms = self.layout.texture_names, self.layout.term_of_factor()
+        parts = []
+        for k in range(self.layout.n_terms):
+            lookups = [f"{names[t]}({p})" for (p, t), kk in zip(self.layout.factors, terms) if kk == k]
+            parts.append("·".join([f"α{'' if k == 0 else k + 1}"] + lookups))
+        return " + ".join((["kd"] if self.has_kd else []) + parts)
+
+    @property
+    def has_kd(self) -> bool:
+        """True when the additive diffuse term is not zero (it is then stored and shaded)."""
+        return bool(np.any(self.kd > 0))
 
     @property
     def report(self) -> FitReport | None:
@@ -203,13 +256,21 @@ class FactoredBRDF(BRDFSource):
         return self._eval_above_horizon(lambda a, b: self._product(texs, a, b), wi, wo, check)
 
     def _log_product(self, logs, wi, wo):
-        """α ∏ exp(lo + span · bilinear(u)): geometric lookups of log8 codes u = codes/255
-        (or, with lo = 0 and span = 1, of u = log T: the float ``"log"`` model)."""
-        g = np.broadcast_to(np.log(np.maximum(self.alpha, 1e-300)), (wi.shape[0], 3)).copy()
-        for t, idx, w in self.lookups(wi, wo):
+        """kd + Σ_k α_k ∏ exp(lo + span · bilinear(u)): geometric lookups of log8 codes u =
+        codes/255 (or, with lo = 0 and span = 1, of u = log T: the float ``"log"`` model)."""
+        g = [np.broadcast_to(np.log(np.maximum(a, 1e-300)), (wi.shape[0], 3)).copy() for a in self.alphas]
+        for k, (t, idx, w) in zip(self.layout.term_of_factor(), self.lookups(wi, wo)):
             u, lo, span = logs[t]
-            g += lo + span * np.einsum("nk,nkc->nc", w, u[idx])
-        return np.exp(g)
+            g[k] += lo + span * np.einsum("nk,nkc->nc", w, u[idx])
+        return self._sum(np.exp(gk) for gk in g)
+
+    def _sum(self, terms):
+        """kd + the sum of the term values ``(N, 3)`` (kd added only when nonzero: a pure
+        product keeps its exact arithmetic)."""
+        f = None
+        for term in terms:
+            f = term if f is None else f + term
+        return f + self.kd if self.has_kd else f
 
     @property
     def storage_8bit(self) -> str:
@@ -225,12 +286,12 @@ class FactoredBRDF(BRDFSource):
         return self._product(self.textures, wi, wo)
 
     def _product(self, texs, wi, wo):
-        """α ∏ factor lookups with the given textures, at above-horizon pairs."""
-        f = np.broadcast_to(self.alpha, (wi.shape[0], 3)).copy()
-        for t, idx, w in self.lookups(wi, wo):
+        """kd + Σ_k α_k ∏ factor lookups with the given textures, at above-horizon pairs."""
+        f = [np.broadcast_to(a, (wi.shape[0], 3)).copy() for a in self.alphas]
+        for k, (t, idx, w) in zip(self.layout.term_of_factor(), self.lookups(wi, wo)):
             flat = texs[t].reshape(-1, 3)
-            f *= np.einsum("nk,nkc->nc", w, flat[idx])
-        return f
+            f[k] *= np.einsum("nk,nkc->nc", w, flat[idx])
+        return self._sum(f)
 
     # -- storage --
     @property
@@ -243,12 +304,13 @@ class FactoredBRDF(BRDFSource):
         return bfac.save(self, path, **kw)
 
     def storage_bytes(self, bits: int = 8, encoding: str | None = None) -> int:
-        """Bytes of RGB texture storage at *bits* per channel, plus α (3 float32), plus
-        the decode parameters when the encoding is ``log8`` (at 8 bits the default
-        encoding is :attr:`storage_8bit`)."""
+        """Bytes of RGB texture storage at *bits* per channel, plus α (3 float32 per term),
+        plus kd (3 float32) when it is not zero, plus the decode parameters when the
+        encoding is ``log8`` (at 8 bits the default encoding is :attr:`storage_8bit`)."""
         enc = self.check_format(encoding) if encoding else (self.storage_8bit if int(bits) == 8 else None)
         extra = LOG8_PARAM_BYTES * self.layout.n_textures if enc == "log8" else 0
-        return self.texel_count * 3 * int(bits) // 8 + 12 + extra
+        constants = 12 * self.alphas.shape[0] + (12 if self.has_kd else 0)
+        return self.texel_count * 3 * int(bits) // 8 + constants + extra
 
     def info(self) -> dict:
         d = super().info()
@@ -256,7 +318,8 @@ class FactoredBRDF(BRDFSource):
             "layout": self.layout.to_dict(),
             "maps": [m.spec() for m in self.maps],
             "resolutions": [list(t.shape[:2]) for t in self.textures],
-            "alpha": self.alpha.tolist(),
+            "alpha": self.alphas.tolist() if self.alphas.shape[0] > 1 else self.alphas[0].tolist(),
+            "kd": self.kd.tolist(),
             "texels": self.texel_count,
             "interpolation": self.interpolation,
             "storage_8bit": self.storage_8bit,

@@ -109,14 +109,13 @@ def plot_factor_maps(fac, path=None, *, title: str | None = None, log: bool = Fa
         ax.set_xticks([0, 0.5, 1])
         ax.set_yticks([0, 0.5, 1])
     ax = axes[-1]
-    a = np.asarray(fac.alpha)
+    a = np.asarray(fac.alphas[0])  # the first term's α (a sum's others are in the title)
     ax.imshow(alpha_swatch(a)[None, None, :], extent=(0, 1, 0, 1))
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title("α (R, G, B)", fontsize=9)
     ax.set_xlabel("\n".join(f"{c} {v:.4g}" for c, v in zip("RGB", a)), fontsize=9)
-    fig.suptitle(title or f"{fac.name}: f ≈ α·" + "·".join(
-        f"{fac.layout.texture_names[t]}({p})" for p, t in fac.layout.factors), fontsize=10)
+    fig.suptitle(title or f"{fac.name}: f ≈ " + fac.formula(), fontsize=10)
     fig.tight_layout()
     if path is not None:
         with atomic_path(path) as tmp:

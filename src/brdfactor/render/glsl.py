@@ -13,29 +13,28 @@ from pathlib import Path
 
 from .._io import write_text_atomic
 from .export import export_encoding, readme_text, write_textures
-from .shaders import LOG8_COMMENT, ConstantLog8, factored_functions, shader_header, wgsl_float
+from .shaders import LOG8_COMMENT, ConstantParams, factored_functions, model_comment, shader_header
 
 
 def standalone_glsl(brdf, encoding: str = "linear") -> str:
     """GLSL (no ``#version`` line) declaring the samplers and ``brdf_factored(l, v)``."""
-    alpha = ", ".join(wgsl_float(a) for a in brdf.alpha)
     head = (f"// Factored BRDF {brdf.name!r}: layout {brdf.layout.name}, maps "
             f"{', '.join(m.spec() for m in brdf.maps)}\n"
-            "// f(l, v) = alpha * prod_j T_j(map_j(projection_j(l, v))), McCool, Ang & Ahmad 2001.\n"
+            + model_comment(brdf) +
             "// l toward the light, v toward the viewer, unit, local frame (x tangent,\n"
             "// y bitangent = cross(normal, tangent), z normal). No cosine factor.\n"
             "// Samplers: linear min/mag filtering, clamp-to-edge, no mipmaps.\n"
             + (LOG8_COMMENT if encoding == "log8" else "") + "\n")
     decl = "".join(f"layout(binding = {t}) uniform sampler2D brdf_tex{t};  // {name}\n"
                    for t, name in enumerate(brdf.layout.texture_names))
-    body = factored_functions(brdf, lang="glsl", alpha_expr=f"vec3({alpha})", encoding=encoding,
-                              log_params=ConstantLog8(brdf, "glsl") if encoding == "log8" else None)
+    body = factored_functions(brdf, lang="glsl", encoding=encoding,
+                              params=ConstantParams(brdf, "glsl", encoding=encoding))
     main = ("\n// f in 1/sr, RGB; 0 when l or v is below the horizon.\n"
             "vec3 brdf_factored(vec3 l, vec3 v) {\n"
             "    if (l.z <= 0.0 || v.z <= 0.0) {\n"
             "        return vec3(0.0);\n"
             "    }\n"
-            "    return brdf_view(v) * brdf_light(l, v);\n"
+            "    return brdf_light(l, v, brdf_view(v));\n"
             "}\n")
     return head + decl + "\n" + shader_header("glsl", brdf.maps) + "\n" + body + main
 

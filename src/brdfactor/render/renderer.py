@@ -43,7 +43,8 @@ from ..factor.texture import LOG8_FLOOR, encode_log8
 from .gpu import get_device
 from .materials import LambertMaterial, TabulatedMaterial
 from .scene import Camera, GBuffer, Light
-from .shaders import ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, log8_constants, material_key, scene_wgsl, shader_encoding
+from .shaders import (ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, UNIFORM_ROWS, log8_constants, material_key, scene_wgsl,
+                      shader_encoding)
 
 #: renderer texture formats of factor textures -> the WebGPU format they upload as
 TEXTURE_FORMATS = {"log8": "rgba8unorm", "unorm8": "rgba8unorm", "float16": "rgba16float"}
@@ -131,6 +132,26 @@ def upload_texture_2d(device, data: np.ndarray, texture_format: str = "unorm8", 
                                {"offset": 0, "bytes_per_row": w * arr.itemsize * 4, "rows_per_image": h},
                                (w, h, 1))
     return tex
+
+
+def _material_uniform(material, encoding: str, texture_format: str) -> np.ndarray:
+    """The material uniform (vec4 rows of float32): ``BrdfMaterial`` of
+    :data:`~brdfactor.render.shaders.MATERIAL_STRUCT` for a factored material (α per term,
+    log8 biases per term, kd, log8 spans per texture); row 0 = α for Lambert/tabulated."""
+    uni = np.zeros((MATERIAL_UNIFORM_BYTES // 16, 4), np.float32)
+    if not isinstance(material, FactoredBRDF):
+        uni[0, :3] = material.alpha
+        return uni
+    rows = UNIFORM_ROWS
+    uni[rows["alpha"]:rows["alpha"] + len(material.alphas), :3] = material.alphas
+    uni[rows["kd"], :3] = material.kd
+    if encoding == "log8":
+        c = log8_constants(material, texture_format)
+        for k, (vb, lb) in enumerate(zip(c["view_bias"], c["light_bias"])):
+            uni[rows["view_bias"] + k, :3], uni[rows["light_bias"] + k, :3] = vb, lb
+        for t, span2 in enumerate(c["span2"]):
+            uni[rows["log2_span"] + t, :3] = span2
+    return uni
 
 
 class Renderer:
@@ -285,14 +306,7 @@ class Renderer:
                              f"LambertMaterial, or tabulate the source (render.materials.tabulate)")
         S, d = self.wgpu.ShaderStage, self.device
         encoding = shader_encoding(material, texture_format)
-        # BrdfMaterial (shaders.MATERIAL_STRUCT): alpha, view_bias, light_bias, log2_span[7]
-        uni = np.zeros((MATERIAL_UNIFORM_BYTES // 16, 4), np.float32)
-        uni[0, :3] = material.alpha
-        if encoding == "log8":
-            c = log8_constants(material, texture_format)
-            uni[1, :3], uni[2, :3] = c["view_bias"], c["light_bias"]
-            for t, span2 in enumerate(c["span2"]):
-                uni[3 + t, :3] = span2
+        uni = _material_uniform(material, encoding, texture_format)
         ubuf = d.create_buffer_with_data(data=uni, usage=self.wgpu.BufferUsage.UNIFORM)
         layout_entries = [{"binding": ALPHA_BINDING, "visibility": S.FRAGMENT, "buffer": {"type": "uniform"}}]
         entries = [{"binding": ALPHA_BINDING,

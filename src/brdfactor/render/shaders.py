@@ -1,10 +1,13 @@
 r"""WGSL sources of the renderer, generated for a material's layout and maps.
 
-A :class:`~brdfactor.factor.FactoredBRDF` becomes two WGSL functions
+A :class:`~brdfactor.factor.FactoredBRDF` becomes, per product term *k*, two WGSL functions
 
-.. math:: f(l, v) = \underbrace{\alpha \prod_{j:\ \pi_j = \omega_o} T_{t(j)}(m_{t(j)}(v))}_{\texttt{brdf\_view}(v)}
-          \cdot \underbrace{\prod_{j:\ \pi_j \ne \omega_o} T_{t(j)}(m_{t(j)}(\pi_j(l, v)))}_{\texttt{brdf\_light}(l, v)}
+.. math:: f_k(l, v) = \underbrace{\alpha_k \prod_{j \in J_k:\ \pi_j = \omega_o} T_{t(j)}(m_{t(j)}(v))}_{\texttt{brdf\_view\_k}(v)}
+          \cdot \underbrace{\prod_{j \in J_k:\ \pi_j \ne \omega_o} T_{t(j)}(m_{t(j)}(\pi_j(l, v)))}_{\texttt{brdf\_light\_k}(l, v)}
 
+and the interface every material shader provides to the scene shader:
+``brdf_view(v) -> BrdfView`` (a struct of the per-pixel view parts, one per term) and
+``brdf_light(l, v, fv) -> vec3`` :math:`= k_d + \sum_k fv_k \cdot \texttt{brdf\_light\_k}(l, v)`,
 so the factors read at the view direction are looked up once per pixel, not once
 per light (as the 2001 paper's multi-pass renderer shares p(ωo) between lights).
 Every lookup is ``textureSampleLevel`` on a linear, clamp-to-edge sampler, so the
@@ -27,7 +30,7 @@ FactoredBRDF.
 
 Bindings of a material (bind group ``group``, default 1): ``binding 0`` the sampler,
 ``binding 1 + k`` texture *k* of the layout (``texture_2d<f32>``), ``binding 8`` the
-uniform ``BrdfMaterial`` (:data:`MATERIAL_STRUCT`: α and the log8 constants), unless
+uniform ``BrdfMaterial`` (:data:`MATERIAL_STRUCT`: α per term, kd and the log8 constants), unless
 they are baked in as constants (exported shaders, :mod:`brdfactor.render.export`).
 """
 from __future__ import annotations
@@ -39,6 +42,7 @@ import numpy as np
 
 from ..errors import InputError, unknown_choice
 from ..factor.layout import PROJECTIONS
+from ..factor.layouts import MAX_TERMS
 from ..factor.maps import MAPS, HemisphereMap
 from ..factor.model import FactoredBRDF
 from .materials import LambertMaterial, TabulatedMaterial
@@ -47,15 +51,20 @@ from .materials import LambertMaterial, TabulatedMaterial
 ALPHA_BINDING = 8
 #: most textures a layout may have (bindings 1..7)
 MAX_TEXTURES = 7
-#: the material uniform of factored materials: α and the log8 decode parameters of
-#: each texture (unused by linear encodings); :data:`MATERIAL_UNIFORM_BYTES` long
+#: the material uniform of factored materials: α and the log8 biases of each term, kd,
+#: and the log8 decode span of each texture (unused by linear encodings);
+#: :data:`MATERIAL_UNIFORM_BYTES` long, its vec4 rows at :data:`UNIFORM_ROWS`
 MATERIAL_STRUCT = f"""struct BrdfMaterial {{
-    alpha: vec4<f32>,
-    view_bias: vec4<f32>,
-    light_bias: vec4<f32>,
+    alpha: array<vec4<f32>, {MAX_TERMS}>,
+    view_bias: array<vec4<f32>, {MAX_TERMS}>,
+    light_bias: array<vec4<f32>, {MAX_TERMS}>,
+    kd: vec4<f32>,
     log2_span: array<vec4<f32>, {MAX_TEXTURES}>,
 }};"""
-MATERIAL_UNIFORM_BYTES = 16 * (3 + MAX_TEXTURES)
+#: the first vec4 row of each field of :data:`MATERIAL_STRUCT`
+UNIFORM_ROWS = {"alpha": 0, "view_bias": MAX_TERMS, "light_bias": 2 * MAX_TERMS, "kd": 3 * MAX_TERMS,
+                "log2_span": 3 * MAX_TERMS + 1}
+MATERIAL_UNIFORM_BYTES = 16 * (3 * MAX_TERMS + 1 + MAX_TEXTURES)
 #: the shader languages; the library files of each are ``render/<lang>/<name>.<lang>``
 SHADER_LANGS = ("wgsl", "glsl")
 #: the variable each projection (:data:`~brdfactor.factor.layout.PROJECTIONS`) is read
@@ -138,21 +147,28 @@ def factor_plan(brdf):
     Returns
     -------
     dict
-        ``view`` and ``light``: lists of ``(texture index, map name, shrink, projection)``
-        for the factors read at ωo and at everything else; ``need_h``, ``need_d``.
+        ``terms``: one dict per product term, with ``view`` and ``light`` (lists of
+        ``(texture index, map name, shrink, projection)`` for the factors read at ωo and
+        at everything else) and ``projections`` (those its ``brdf_light_k`` reads);
+        ``need_h``, ``need_d``, ``projections`` over all terms; ``kd``: whether the
+        shader adds the diffuse term.
     """
     layout = brdf.layout
     if layout.n_textures > MAX_TEXTURES:
         raise InputError(f"layout {layout.name} has {layout.n_textures} textures; the shader "
                          f"supports at most {MAX_TEXTURES}")
-    view, light = [], []
-    for proj, t in layout.factors:
+    if layout.n_terms > MAX_TERMS:
+        raise InputError(f"layout {layout.name} has {layout.n_terms} terms; the shader supports at most {MAX_TERMS}")
+    terms = [{"view": [], "light": []} for _ in range(layout.n_terms)]
+    for (proj, t), k in zip(layout.factors, layout.term_of_factor()):
         m = brdf.maps[t]
-        item = (t, m.map_name, m.shrink, proj)
-        (view if proj == "wo" else light).append(item)
+        terms[k]["view" if proj == "wo" else "light"].append((t, m.map_name, m.shrink, proj))
+    for term in terms:
+        used = {it[3] for it in term["light"]}
+        term["projections"] = tuple(p for p in PROJECTIONS if p in used)
     projs = {p for p, _ in layout.factors}
-    return {"view": view, "light": light, "need_d": "d" in projs, "need_h": bool(projs & {"h", "d"}),
-            "projections": tuple(p for p in PROJECTIONS if p in projs)}
+    return {"terms": terms, "need_d": "d" in projs, "need_h": bool(projs & {"h", "d"}),
+            "projections": tuple(p for p in PROJECTIONS if p in projs), "kd": bool(brdf.has_kd)}
 
 
 def _sample(lang: str, t: int, map_name: str, shrink: float, proj: str) -> str:
@@ -165,81 +181,122 @@ def _sample(lang: str, t: int, map_name: str, shrink: float, proj: str) -> str:
 
 def log8_constants(brdf, texture_format: str = "log8") -> dict:
     """The log decode constants of *brdf* in base 2, folded per shader function:
-    ``view_bias``/``light_bias`` (3,) = :math:`\\log_2 e \\sum lo_t` over the factors
-    read in ``brdf_view``/``brdf_light``; ``span2`` list of (3,) = :math:`\\log_2 e\\, span_t`
-    per texture. Then ``brdf_view = α exp2(view_bias + Σ span2_t u_t)`` and likewise
-    ``brdf_light`` — :func:`brdfactor.factor.texture.encode_log8` with one ``exp2`` per function.
-    For ``texture_format="float16"`` (a log model's half-float textures hold log T itself)
-    the biases are 0 and every span₂ is log₂ e."""
+    ``view_bias``/``light_bias`` lists (one per term) of (3,) = :math:`\\log_2 e \\sum lo_t`
+    over the factors read in ``brdf_view_k``/``brdf_light_k``; ``span2`` list of (3,) =
+    :math:`\\log_2 e\\, span_t` per texture. Then ``brdf_view_k = α_k exp2(view_bias_k + Σ
+    span2_t u_t)`` and likewise ``brdf_light_k`` — :func:`brdfactor.factor.texture.encode_log8`
+    with one ``exp2`` per function. For ``texture_format="float16"`` (a log model's
+    half-float textures hold log T itself) the biases are 0 and every span₂ is log₂ e."""
     log2e = 1.0 / np.log(2.0)
+    n_terms = brdf.layout.n_terms
     if texture_format == "float16":
         n = brdf.layout.n_textures
-        return {"view_bias": np.zeros(3), "light_bias": np.zeros(3), "span2": [np.full(3, log2e)] * n}
+        return {"view_bias": [np.zeros(3)] * n_terms, "light_bias": [np.zeros(3)] * n_terms,
+                "span2": [np.full(3, log2e)] * n}
     logs = brdf.log8()
-    plan = factor_plan(brdf)
-    bias = {k: log2e * sum((logs[it[0]][1] for it in plan[k]), np.zeros(3)) for k in ("view", "light")}
+    terms = factor_plan(brdf)["terms"]
+    bias = {kind: [log2e * sum((logs[it[0]][1] for it in term[kind]), np.zeros(3)) for term in terms]
+            for kind in ("view", "light")}
     return {"view_bias": bias["view"], "light_bias": bias["light"],
             "span2": [log2e * span for _, _, span in logs]}
 
 
-class UniformLog8:
-    """log8 constants read from the renderer's material uniform (:data:`MATERIAL_STRUCT`)."""
+class UniformParams:
+    """α, kd and the log8 constants read from the renderer's material uniform (:data:`MATERIAL_STRUCT`)."""
 
-    def bias(self, kind: str) -> str:
-        return f"brdf_material.{kind}_bias.rgb"
+    def alpha(self, k: int) -> str:
+        return f"brdf_material.alpha[{k}].rgb"
+
+    def kd(self) -> str:
+        return "brdf_material.kd.rgb"
+
+    def bias(self, kind: str, k: int = 0) -> str:
+        return f"brdf_material.{kind}_bias[{k}].rgb"
 
     def span(self, t: int) -> str:
         return f"brdf_material.log2_span[{t}].rgb"
 
 
-class ConstantLog8:
-    """log8 constants baked into the shader text (exported shaders)."""
+class ConstantParams:
+    """α, kd and (``encoding="log8"``) the log8 constants baked into the shader text (exported shaders)."""
 
-    def __init__(self, brdf, lang: str = "wgsl", texture_format: str = "log8"):
-        self.c = log8_constants(brdf, texture_format)
+    def __init__(self, brdf, lang: str = "wgsl", texture_format: str = "log8", encoding: str = "log8"):
+        self.brdf = brdf
+        self.c = log8_constants(brdf, texture_format) if encoding == "log8" else None
         self.v3 = "vec3<f32>" if lang == "wgsl" else "vec3"
 
     def _vec(self, x) -> str:
         return f"{self.v3}({', '.join(wgsl_float(v) for v in x)})"
 
-    def bias(self, kind: str) -> str:
-        return self._vec(self.c[f"{kind}_bias"])
+    def alpha(self, k: int) -> str:
+        return self._vec(self.brdf.alphas[k])
+
+    def kd(self) -> str:
+        return self._vec(self.brdf.kd)
+
+    def bias(self, kind: str, k: int = 0) -> str:
+        return self._vec(self.c[f"{kind}_bias"][k])
 
     def span(self, t: int) -> str:
         return self._vec(self.c["span2"][t])
 
 
-def factored_functions(brdf, *, lang: str = "wgsl", alpha_expr: str = "brdf_material.alpha.rgb",
-                       encoding: str = "linear", log_params=None) -> str:
-    """``brdf_view(v)`` and ``brdf_light(l, v)`` of a factored BRDF in WGSL or GLSL.
+#: the function signatures of a factored material, per shader language ({k}: the term)
+SIGNATURES = {
+    "wgsl": {"view_k": "fn brdf_view_{k}(v: vec3<f32>) -> vec3<f32>",
+             "light_k": "fn brdf_light_{k}(l: vec3<f32>, v: vec3<f32>) -> vec3<f32>",
+             "view": "fn brdf_view(v: vec3<f32>) -> BrdfView",
+             "light": "fn brdf_light(l: vec3<f32>, v: vec3<f32>, fv: BrdfView) -> vec3<f32>",
+             "member": "    t{k}: vec3<f32>,", "v3": "vec3<f32>", "decl": "var"},
+    "glsl": {"view_k": "vec3 brdf_view_{k}(vec3 v)", "light_k": "vec3 brdf_light_{k}(vec3 l, vec3 v)",
+             "view": "BrdfView brdf_view(vec3 v)", "light": "vec3 brdf_light(vec3 l, vec3 v, BrdfView fv)",
+             "member": "    vec3 t{k};", "v3": "vec3", "decl": "vec3"},
+}
+
+
+def _term_body(lang, encoding, params, term, kind, k):
+    """The statements of ``brdf_view_k`` (*kind* "view", scaled by α_k) or ``brdf_light_k``."""
+    sig = SIGNATURES[lang]
+    items, scale = term[kind], (params.alpha(k) if kind == "view" else None)
+    if encoding == "linear":
+        return ([f"    {sig['decl']} f = {scale or sig['v3'] + '(1.0)'};"]
+                + [f"    f = f * {_sample(lang, *it)};" for it in items] + ["    return f;"])
+    out = [f"    {sig['decl']} g = {params.bias(kind, k)};"]
+    out += [f"    g = g + {params.span(it[0])} * {_sample(lang, *it)};" for it in items]
+    return out + [f"    return {scale} * exp2(g);" if scale else "    return exp2(g);"]
+
+
+def factored_functions(brdf, *, lang: str = "wgsl", encoding: str = "linear", params=None) -> str:
+    """The shader functions of a factored BRDF in WGSL or GLSL: ``brdf_view_k(v)`` and
+    ``brdf_light_k(l, v)`` per term *k*, the struct ``BrdfView``, and the material interface
+    ``brdf_view(v) -> BrdfView``, ``brdf_light(l, v, fv) = kd + Σ_k fv.tk · brdf_light_k(l, v)``
+    (module docstring).
 
     ``encoding="linear"`` (``unorm8``, ``float16``): the product of the filtered texels.
     ``encoding="log8"``: each lookup filters the 8-bit codes *u*; a function returns
-    ``exp2(bias + Σ span2_t u_t)`` (:func:`log8_constants`); ``log_params`` gives the
-    expressions of the constants (default :class:`UniformLog8`, the material uniform).
+    ``exp2(bias + Σ span2_t u_t)`` (:func:`log8_constants`). ``params`` gives the expressions
+    of α, kd and the log8 constants (default :class:`UniformParams`, the material uniform;
+    :class:`ConstantParams` bakes them in).
     """
-    log_params = log_params or UniformLog8()
+    params = params or UniformParams()
     if encoding not in ("linear", "log8"):
         raise unknown_choice("shader encoding", encoding, ["linear", "log8"])
-    plan = factor_plan(brdf)
-    if lang == "wgsl":
-        v3, sig_v, sig_l, decl = "vec3<f32>", "fn brdf_view(v: vec3<f32>) -> vec3<f32>", \
-            "fn brdf_light(l: vec3<f32>, v: vec3<f32>) -> vec3<f32>", "var"
-    else:
-        v3, sig_v, sig_l, decl = "vec3", "vec3 brdf_view(vec3 v)", "vec3 brdf_light(vec3 l, vec3 v)", "vec3"
-
-    def body(kind, scale):
-        items = plan[kind]
-        if encoding == "linear":
-            return ([f"    {decl} f = {scale or f'{v3}(1.0)'};"]
-                    + [f"    f = f * {_sample(lang, *it)};" for it in items] + ["    return f;"])
-        out = [f"    {decl} g = {log_params.bias(kind)};"]
-        out += [f"    g = g + {log_params.span(it[0])} * {_sample(lang, *it)};" for it in items]
-        return out + [f"    return {scale} * exp2(g);" if scale else "    return exp2(g);"]
-
-    out = [sig_v + " {"] + body("view", alpha_expr) + ["}", "", sig_l + " {"]
-    out += projection_lines(lang, plan["projections"])
-    out += body("light", None) + ["}"]
+    if lang not in SIGNATURES:
+        raise unknown_choice("shader language", lang, SHADER_LANGS)
+    plan, sig = factor_plan(brdf), SIGNATURES[lang]
+    out = []
+    for k, term in enumerate(plan["terms"]):
+        out += [sig["view_k"].format(k=k) + " {"] + _term_body(lang, encoding, params, term, "view", k) + ["}", ""]
+        out += [sig["light_k"].format(k=k) + " {"] + projection_lines(lang, term["projections"])
+        out += _term_body(lang, encoding, params, term, "light", k) + ["}", ""]
+    K = len(plan["terms"])
+    out += ["struct BrdfView {"] + [sig["member"].format(k=k) for k in range(K)] + ["};", ""]
+    views = ", ".join(f"brdf_view_{k}(v)" for k in range(K))
+    out += [sig["view"] + " {", f"    return BrdfView({views});", "}", ""]
+    total = " + ".join(f"fv.t{k} * brdf_light_{k}(l, v)" for k in range(K))
+    if plan["kd"]:
+        total = f"{params.kd()} + {total}"
+    out += [sig["light"] + " {", f"    return {total};", "}"]
     return "\n".join(out) + "\n"
 
 
@@ -293,7 +350,8 @@ def material_key(material, encoding: str = "linear") -> tuple:
         return ("lambert",)
     if isinstance(material, TabulatedMaterial):
         return ("tabulated",)
-    return ("factored", encoding, material.layout.factors, tuple((m.map_name, m.shrink) for m in material.maps))
+    return ("factored", encoding, material.layout.factors, material.layout.terms, material.has_kd,
+            tuple((m.map_name, m.shrink) for m in material.maps))
 
 
 #: the comment on log8 textures at the top of an exported shader
@@ -301,26 +359,34 @@ LOG8_COMMENT = ("// Textures: log8 — 8-bit codes u of log(texel), upload as rg
                 "// the lookup decodes exp(lo + span * u) after filtering (constants below).\n")
 
 
+def model_comment(brdf) -> str:
+    """The one-line formula of *brdf* for the head of an exported shader."""
+    if brdf.layout.n_terms == 1 and not brdf.has_kd:
+        return "// f(l, v) = alpha * prod_j T_j(map_j(projection_j(l, v))), McCool, Ang & Ahmad 2001.\n"
+    return ("// f(l, v) = " + ("kd + " if brdf.has_kd else "")
+            + "sum_k alpha_k * prod_{j in term k} T_j(map_j(projection_j(l, v))): homomorphic factorization\n"
+            "// (McCool, Ang & Ahmad 2001) with an additive diffuse term / a sum of products (brdfactor).\n")
+
+
 def standalone_wgsl(brdf, *, group: int = 0, encoding: str = "linear", texture_format: str = "log8") -> str:
     """A drop-in WGSL file: bindings, helpers, and ``brdf_factored(l, v) -> vec3<f32>``
-    with α (and, for ``encoding="log8"``, the decode constants of *texture_format*) baked
-    in as constants (written by :func:`brdfactor.render.export.export_wgsl`)."""
-    alpha = ", ".join(wgsl_float(a) for a in brdf.alpha)
+    with α and kd (and, for ``encoding="log8"``, the decode constants of *texture_format*)
+    baked in as constants (written by :func:`brdfactor.render.export.export_wgsl`)."""
     head = (f"// Factored BRDF {brdf.name!r}: layout {brdf.layout.name}, maps "
             f"{', '.join(m.spec() for m in brdf.maps)}\n"
-            "// f(l, v) = alpha * prod_j T_j(map_j(projection_j(l, v))), McCool, Ang & Ahmad 2001.\n"
+            + model_comment(brdf) +
             "// l toward the light, v toward the viewer, unit, in the local frame\n"
             "// (x tangent, y bitangent = cross(normal, tangent), z normal). No cosine factor.\n"
             "// Sampler: linear min/mag filtering, clamp-to-edge; textures without mipmaps.\n"
             + (LOG8_COMMENT if encoding == "log8" else "") + "\n")
-    body = factored_functions(brdf, alpha_expr=f"vec3<f32>({alpha})", encoding=encoding,
-                              log_params=ConstantLog8(brdf, "wgsl", texture_format) if encoding == "log8" else None)
+    body = factored_functions(brdf, encoding=encoding,
+                              params=ConstantParams(brdf, "wgsl", texture_format, encoding))
     main = ("\n// f in 1/sr, RGB; 0 when l or v is below the horizon (l.z <= 0 or v.z <= 0).\n"
             "fn brdf_factored(l: vec3<f32>, v: vec3<f32>) -> vec3<f32> {\n"
             "    if (l.z <= 0.0 || v.z <= 0.0) {\n"
             "        return vec3<f32>(0.0);\n"
             "    }\n"
-            "    return brdf_view(v) * brdf_light(l, v);\n"
+            "    return brdf_light(l, v, brdf_view(v));\n"
             "}\n")
     return head + factored_bindings_wgsl(brdf, group=group, alpha_uniform=False) + "\n" + \
         shader_header("wgsl", brdf.maps) + "\n" + body + main

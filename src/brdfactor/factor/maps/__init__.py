@@ -2,7 +2,8 @@
 
 Every module of this package that lists classes in ``MAPS`` registers them in
 :data:`MAPS` (a :class:`~brdfactor.base.registry.Registry`, name -> class); select one
-with :func:`get_map` (``"parabolic"``, ``"orthographic"``, ``"concentric"``, or a spec
+with :func:`get_map` (``"parabolic"``, ``"orthographic"``, ``"concentric"``, the 1-D ``"polar"`` and
+``"polar_sqrt"``, or a spec
 with parameters, ``"parabolic:shrink=1"``). A new map is one new module here: a
 :class:`HemisphereMap` subclass with its Python map and its shader twins
 (see :mod:`.base`).
@@ -18,6 +19,7 @@ from .base import HemisphereMap
 from .concentric import ConcentricMap
 from .orthographic import OrthographicMap
 from .parabolic import ParabolicMap
+from .polar import PolarMap, PolarSqrtMap
 
 #: name -> map class, discovered from the modules of this package
 MAPS = Registry("map", discover=(__name__, "MAPS"),
@@ -43,4 +45,4 @@ def get_map(spec) -> HemisphereMap:
         raise SpecError(f"map spec {spec!r}: unknown parameter (a {name} map takes shrink)") from None
 
 
-__all__ = ["HemisphereMap", "ParabolicMap", "OrthographicMap", "ConcentricMap", "MAPS", "get_map"]
+__all__ = ["HemisphereMap", "ParabolicMap", "OrthographicMap", "ConcentricMap", "PolarMap", "PolarSqrtMap", "MAPS", "get_map"]

@@ -45,6 +45,9 @@ class HemisphereMap(abc.ABC):
     """Base class: subclasses implement the unshrunk map on the square [-1, 1]²."""
 
     map_name: str = ""
+    #: texture rows the map spans: 2 (a 2-D map of the hemisphere) or 1 (a polar map of θ
+    #: alone, read from a one-row texture: :mod:`.polar`)
+    dims: int = 2
     #: default shrink (overridden per map)
     default_shrink: float = 1.0
     #: shader twins of :meth:`forward`: the text of ``brdf_map_<map_name>(w, shrink)`` in

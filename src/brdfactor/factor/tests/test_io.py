@@ -236,3 +236,39 @@ def test_info_cli_on_factor_file(tmp_path):
     with contextlib.redirect_stderr(err):
         assert main(["info", str(tmp_path / "bad.bfac")]) == 2
     assert "bad.bfac" in err.getvalue()
+
+
+def test_a_sum_with_kd_round_trips_as_version_2_and_a_product_stays_version_1(tmp_path):
+    from brdfactor.factor.bfac import MAGIC, PREFIX, VERSION, VERSION_SUM
+
+    from .test_model import _planted_sum
+
+    save, load, from_bytes, to_bytes = fio.save, fio.load, fio.from_bytes, fio.to_bytes
+
+    fac = _planted_sum()
+    path = save(fac, tmp_path / "sum.bfac")
+    data = path.read_bytes()
+    assert PREFIX.unpack_from(data, 0)[1] == VERSION_SUM
+    back = load(path)
+    assert back.layout == fac.layout and np.array_equal(back.alphas, fac.alphas) and np.array_equal(back.kd, fac.kd)
+    wi, wo = sample_pairs(300, seed=1)
+    assert np.array_equal(back.eval(wi, wo), fac.eval(wi, wo))
+    plain = FactoredBRDF(fac.textures[:3], fac.alphas[0], "pqpd", fac.maps[:3], interpolation="log")
+    assert PREFIX.unpack_from(to_bytes(plain), 0)[1] == VERSION
+    # a version-2 header without kd, or a version-1 file of a sum, is refused
+    hdr = json.loads(data[PREFIX.size:PREFIX.size + PREFIX.unpack_from(data, 0)[3]])
+    del hdr["kd"]
+    with pytest.raises(FileFormatError, match="kd must be 3 numbers"):
+        from_bytes(_with_header(data, hdr, VERSION_SUM))
+    hdr = json.loads(data[PREFIX.size:PREFIX.size + PREFIX.unpack_from(data, 0)[3]])
+    hdr["version"] = VERSION
+    with pytest.raises(FileFormatError, match="version-2"):
+        from_bytes(_with_header(data, hdr, VERSION))
+
+
+def _with_header(data, hdr, version):
+    from brdfactor.factor.bfac import MAGIC, PREFIX
+
+    hlen = PREFIX.unpack_from(data, 0)[3]
+    hb = json.dumps(hdr).encode()
+    return PREFIX.pack(MAGIC, version, 0, len(hb), zlib.crc32(hb)) + hb + data[PREFIX.size + hlen:]

@@ -100,3 +100,61 @@ def test_unknown_quantisation_lists_the_choices():
     fac = FactoredBRDF([smooth_texture(8, 0), smooth_texture(8, 1)], 1.0)
     with pytest.raises(InputError, match="log8"):
         fac.eval(np.array([[0, 0, 1.0]]), np.array([[0, 0, 1.0]]), quantize="srgb")
+
+
+def _planted_sum(kd=(0.05, 0.1, 0.02), interpolation="log"):
+    rng = np.random.default_rng(7)
+    maps = ["polar", "polar_sqrt", "polar", "parabolic", "concentric"]
+    texs = [rng.uniform(0.2, 1.0, (1, 24, 3)) for _ in range(3)] + [smooth_texture(8, 1), smooth_texture(8, 2)]
+    return FactoredBRDF(texs, [[2.0, 1.0, 0.5], [0.3, 0.6, 0.9]], "pqpd+hd", maps, kd=kd,
+                        interpolation=interpolation)
+
+
+@pytest.mark.parametrize("interpolation", ["log", "linear"])
+def test_a_sum_with_kd_is_kd_plus_the_sum_of_its_terms(interpolation):
+    """kd + Σ_k α_k ∏_{j∈k} T_j, against each term evaluated as a model of its own."""
+    fac = _planted_sum(interpolation=interpolation)
+    wi, wo = sample_pairs(800, seed=3)
+    lay = fac.layout
+    parts = [FactoredBRDF([fac.textures[t] for t in lay.term_textures(k)], fac.alphas[k], lay.term_layout(k),
+                          [fac.maps[t] for t in lay.term_textures(k)], interpolation=interpolation)
+             for k in range(lay.n_terms)]
+    expect = fac.kd + sum(p.eval(wi, wo) for p in parts)
+    np.testing.assert_allclose(fac.eval(wi, wo), expect, rtol=1e-12)
+    assert np.all(fac.eval(wi, wo) >= fac.kd)
+
+
+def test_polar_factors_make_the_model_isotropic_and_reciprocal():
+    fac = _planted_sum()
+    wi, wo = sample_pairs(500, seed=4)
+    assert not fac.isotropic  # the hd term has 2-D maps
+    polar = FactoredBRDF(fac.textures[:3], fac.alphas[0], "pqpd", fac.maps[:3], kd=fac.kd, interpolation="log")
+    assert polar.isotropic and polar.reciprocal
+    np.testing.assert_allclose(polar.eval(wi, wo), polar.eval(wo, wi), rtol=1e-12)
+    c, s = np.cos(0.7), np.sin(0.7)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    np.testing.assert_allclose(polar.eval(wi @ R.T, wo @ R.T), polar.eval(wi, wo), rtol=1e-9)
+
+
+def test_storage_of_a_sum_counts_every_alpha_and_kd():
+    fac = _planted_sum()
+    texels = 3 * 24 + 2 * 64
+    assert fac.storage_bytes(8) == texels * 3 + 2 * 12 + 12 + 24 * 5
+    no_kd = _planted_sum(kd=None)
+    assert not no_kd.has_kd and no_kd.storage_bytes(8) == fac.storage_bytes(8) - 12
+    with pytest.raises(InputError, match="alphas"):
+        fac.alpha
+    with pytest.raises(InputError, match=r"shape \(2, 3\)"):
+        FactoredBRDF(fac.textures, [1.0, 1.0, 1.0], "pqpd+hd", fac.maps)
+    with pytest.raises(InputError, match="kd"):
+        FactoredBRDF(fac.textures, fac.alphas, "pqpd+hd", fac.maps, kd=[-1, 0, 0])
+
+
+def test_sum_layout_specs():
+    lay = get_layout("pqp+pqp")
+    assert lay.n_terms == 2 and lay.texture_names == ("p", "q", "p2", "q2") and lay.reciprocal
+    assert lay.term_layout(1).factors == get_layout("pqp").factors
+    with pytest.raises(SpecError, match="at most 3 terms"):
+        get_layout("pp+pp+pp+pp")
+    with pytest.raises(SpecError, match="valid choices|pqp"):
+        get_layout("pqp+nope")

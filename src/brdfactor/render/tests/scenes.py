@@ -98,6 +98,16 @@ def psnr(a, b, mask=None) -> float:
     return float("inf") if mse == 0 else float(10 * np.log10(1.0 / mse))
 
 
+def map_texture(map_spec, res, seed, lo=0.15):
+    """A smooth texture for a map: ``res × res`` for a 2-D map, one row of ``4 res`` texels
+    for a polar (1-D) map, as a fit makes them."""
+    from brdfactor.factor.maps import get_map
+
+    if get_map(map_spec).dims == 2:
+        return smooth_texture(res, seed, lo)
+    return smooth_texture(4 * res, seed, lo)[:1]
+
+
 def smooth_texture(res, seed, lo=0.15):
     """A smooth, positive, anisotropic RGB texture in (lo, 1]."""
     rng = np.random.default_rng(seed)

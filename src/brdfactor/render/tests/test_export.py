@@ -13,22 +13,30 @@ from brdfactor.factor import LAYOUTS, MAPS, FactoredBRDF
 from brdfactor.factor.texture import quantize_unorm8
 from brdfactor.testing import TOL
 
-from .scenes import gpu_or_skip, smooth_texture
+from .scenes import gpu_or_skip, map_texture, smooth_texture
 from .test_gpu_shader import product_bound
 
 GLSLANG = shutil.which("glslangValidator") or "/usr/bin/glslangValidator"
 
 
+#: the layouts the export tests run: every registered one, and a sum of two products
+#: (planted with an additive kd, :func:`material`)
+EXPORT_LAYOUTS = [*LAYOUTS.choices, "pqpd+hd"]
+
+
 def material(layout="pqpd", maps=None, interpolation="linear"):
     """A planted model; *maps* one map for every texture, or one per texture (default:
-    the registered maps in turn)."""
+    the registered maps in turn). A sum layout gets α per term and a kd."""
     from brdfactor.factor import get_layout
 
-    n = get_layout(layout).n_textures
+    lay = get_layout(layout)
+    n = lay.n_textures
     if maps is None:
         maps = [MAPS.choices[k % len(MAPS)] for k in range(n)]
-    return FactoredBRDF([smooth_texture(12 + 4 * k, 20 + k) for k in range(n)], [2.5, 1.5, 0.75],
-                        layout, maps, name="planted", interpolation=interpolation)
+    alpha = [[2.5, 1.5, 0.75], [0.5, 0.9, 1.25], [1.0, 1.0, 1.0]][:lay.n_terms] if lay.n_terms > 1 else [2.5, 1.5, 0.75]
+    kd = [0.05, 0.1, 0.02] if lay.n_terms > 1 else None
+    return FactoredBRDF([map_texture(m, 12 + 4 * k, 20 + k) for k, m in enumerate(maps if isinstance(maps, list) else [maps] * n)], alpha,
+                        layout, maps, name="planted", interpolation=interpolation, kd=kd)
 
 
 def test_wgsl_export_writes_log8_codes_and_their_parameters(tmp_path):
@@ -72,7 +80,7 @@ def test_wgsl_export_writes_files_and_textures(tmp_path):
 
 
 @pytest.mark.gpu
-@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("layout", EXPORT_LAYOUTS)
 @pytest.mark.parametrize("map_name", MAPS.choices)
 def test_exported_wgsl_compiles_and_is_the_model(tmp_path, layout, map_name):
     gpu_or_skip()
@@ -111,7 +119,7 @@ def _validate(path, *extra):
 
 @pytest.mark.skipif(not shutil.which("glslangValidator") and not __import__("os").path.exists(GLSLANG),
                     reason="glslangValidator is not installed")
-@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("layout", EXPORT_LAYOUTS)
 @pytest.mark.parametrize("map_name", MAPS.choices)
 @pytest.mark.parametrize("interpolation", ["log", "linear"])
 def test_glsl_export_passes_glslang(tmp_path, layout, map_name, interpolation):
@@ -126,7 +134,7 @@ def test_glsl_export_passes_glslang(tmp_path, layout, map_name, interpolation):
         assert r.returncode == 0, r.stdout + r.stderr
     # the validator does reject a broken shader (the check can fail)
     bad = tmp_path / "bad.frag"
-    bad.write_text(frag.read_text().replace("brdf_view(v) * brdf_light(l, v)", "brdf_view(v) * brdf_lite(l, v)"))
+    bad.write_text(frag.read_text().replace("brdf_light(l, v, brdf_view(v))", "brdf_lite(l, v, brdf_view(v))"))
     assert _validate(bad).returncode != 0
     code = (tmp_path / "brdf_factored.glsl").read_text()
     assert "#version" not in code and "vec3 brdf_factored(vec3 l, vec3 v)" in code
@@ -146,7 +154,7 @@ void main() {
 
 @pytest.mark.gpu
 @pytest.mark.skipif(not __import__("os").path.exists(GLSLANG), reason="glslangValidator is not installed")
-@pytest.mark.parametrize("layout", LAYOUTS.choices)
+@pytest.mark.parametrize("layout", EXPORT_LAYOUTS)
 @pytest.mark.parametrize("map_name", MAPS.choices)
 @pytest.mark.parametrize("fmt", ["log8", "float16"])
 def test_exported_glsl_evaluates_the_model(tmp_path, layout, map_name, fmt):

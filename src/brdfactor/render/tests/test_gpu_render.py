@@ -12,7 +12,7 @@ from brdfactor.factor.layouts import LAYOUTS
 from brdfactor.render.scene import Light, tonemap
 from brdfactor.testing import TOL
 
-from .scenes import camera, cpu_shade, gpu_or_skip, psnr, smooth_texture, some_lights, uv_sphere
+from .scenes import camera, cpu_shade, gpu_or_skip, psnr, map_texture, smooth_texture, some_lights, uv_sphere
 
 pytestmark = pytest.mark.gpu
 
@@ -83,7 +83,7 @@ def test_factored_lambertian_matches_the_analytic_image(renderer, scene):
 def test_gpu_matches_cpu_shading_of_its_gbuffer(renderer, scene, layout, map_name, texture_format):
     mesh, cam, gb = scene
     n_tex = get_layout(layout).n_textures
-    fac = FactoredBRDF([smooth_texture(12 + 8 * k, k) for k in range(n_tex)], [3.0, 2.0, 1.5], layout, map_name,
+    fac = FactoredBRDF([map_texture(map_name, 12 + 8 * k, k) for k in range(n_tex)], [3.0, 2.0, 1.5], layout, map_name,
                        interpolation="log" if texture_format == "log8" else "linear")
     lights = some_lights(3)
     res = renderer.render(mesh, fac, cam, lights, texture_format=texture_format)

@@ -11,7 +11,7 @@ from brdfactor.factor import LAYOUTS, MAPS, FactoredBRDF, get_layout
 from brdfactor.factor.texture import quantize_float16, quantize_unorm8
 from brdfactor.testing import TOL
 
-from .scenes import gpu_or_skip, smooth_texture
+from .scenes import gpu_or_skip, map_texture, smooth_texture
 
 pytestmark = pytest.mark.gpu
 
@@ -25,23 +25,26 @@ def product_bound(fac, wi, wo, quantize, delta):
     """|f_gpu - f_cpu| <= α (Π (T_j + δ) - Π T_j) for lookups T_j each off by <= δ;
     for a log model, lookups of codes (log8) off by <= δ: f (exp(Σ_j span_j δ) - 1), and
     of log T (float16) off by <= δ (|log T| + 1): the same with the range of log T."""
+    terms = fac.layout.term_of_factor()
     if fac.interpolation == "log":
         f = fac.eval(wi, wo, quantize=quantize)
         if quantize == "log8":
             spans = [span for _, _, span in fac.log8()]
         else:
             spans = [np.abs(lt).max(axis=(0, 1)) + 1.0 for lt in fac.log_textures()]
-        s = sum(spans[t] for _, t in fac.layout.factors)
-        return f * np.expm1(s * delta) + 1e-5 * f  # + float32 arithmetic (exp included)
+        s = np.max([sum(spans[t] for (_, t), kk in zip(fac.layout.factors, terms) if kk == k)
+                    for k in range(fac.layout.n_terms)], axis=0)  # the worst term bounds every term
+        return (f - fac.kd) * np.expm1(s * delta) + 1e-5 * f  # + float32 arithmetic (exp included)
     q = quantize_unorm8 if quantize == 8 else quantize_float16
     texs = [q(t) for t in fac.textures]
-    hi = np.ones((wi.shape[0], 3))
-    lo = np.ones((wi.shape[0], 3))
-    for t, idx, w in fac.lookups(wi, wo):
+    hi = np.ones((fac.layout.n_terms, wi.shape[0], 3))
+    lo = np.ones((fac.layout.n_terms, wi.shape[0], 3))
+    for k, (t, idx, w) in zip(terms, fac.lookups(wi, wo)):
         v = np.einsum("nk,nkc->nc", w, texs[t].reshape(-1, 3)[idx])
-        hi *= v + delta
-        lo *= v
-    return fac.alpha * (hi - lo) + 1e-5 * fac.alpha * lo  # + float32 arithmetic
+        hi[k] *= v + delta
+        lo[k] *= v
+    a = fac.alphas[:, None, :]
+    return (a * (hi - lo)).sum(axis=0) + 1e-5 * ((a * lo).sum(axis=0) + fac.kd)  # + float32 arithmetic
 
 
 @pytest.mark.parametrize("layout", LAYOUTS.choices)
@@ -53,7 +56,7 @@ def test_wgsl_function_is_the_model(layout, map_spec, interpolation, texture_for
     from brdfactor.render.evaluate import gpu_eval
 
     n_tex = get_layout(layout).n_textures
-    fac = FactoredBRDF([smooth_texture(10 + 6 * k, 10 + k) for k in range(n_tex)], [3.0, 2.0, 1.5],
+    fac = FactoredBRDF([map_texture(map_spec, 10 + 6 * k, 10 + k) for k in range(n_tex)], [3.0, 2.0, 1.5],
                        layout, map_spec, interpolation=interpolation)
     wi, wo = sample_pairs(4000, seed=3)
     # include the poles and grazing directions (concentric and d at their singular points)
@@ -64,6 +67,32 @@ def test_wgsl_function_is_the_model(layout, map_spec, interpolation, texture_for
     f_gpu = gpu_eval(fac, wi, wo, texture_format=texture_format)
     f_cpu = fac.eval(wi, wo, quantize=quant)
     assert np.all(np.isfinite(f_gpu))
+    bound = product_bound(fac, wi, wo, quant, TOL[f"gpu_lookup_{texture_format}"])
+    err = np.abs(f_gpu - f_cpu)
+    assert np.all(err <= bound), f"worst excess {np.max(err - bound):.3g} at {np.argmax((err - bound).max(1))}"
+
+
+@pytest.mark.parametrize("layout, maps", [("pqpd+pqpd", ["polar", "polar_sqrt", "polar"] * 2),
+                                          ("pqpd+hd", ["polar", "polar_sqrt", "concentric", "parabolic", "polar"]),
+                                          ("pqp+pqp+pp", "parabolic")])
+@pytest.mark.parametrize("interpolation, texture_format", [("log", "log8"), ("log", "float16"), ("linear", "unorm8")])
+@pytest.mark.parametrize("kd", [None, [0.05, 0.2, 0.01]])
+def test_wgsl_function_of_a_sum_with_kd_is_the_model(layout, maps, interpolation, texture_format, kd):
+    """kd + Σ_k α_k ∏ T: the additive diffuse term and sums of products, on the GPU as in Python."""
+    gpu_or_skip()
+    from brdfactor.render.evaluate import gpu_eval
+
+    lay = get_layout(layout)
+    maps = maps if isinstance(maps, list) else [maps] * lay.n_textures
+    fac = FactoredBRDF([map_texture(m, 10 + 2 * k, 30 + k) for k, m in enumerate(maps)],
+                       [[3.0, 2.0, 1.5], [0.5, 1.0, 2.0], [1.0, 1.0, 1.0]][:lay.n_terms], layout, maps,
+                       interpolation=interpolation, kd=kd)
+    wi, wo = sample_pairs(4000, seed=5)
+    quant = {"unorm8": 8, "float16": 16, "log8": "log8"}[texture_format]
+    f_gpu = gpu_eval(fac, wi, wo, texture_format=texture_format)
+    f_cpu = fac.eval(wi, wo, quantize=quant)
+    if kd is not None:  # the diffuse term is there, on both sides
+        assert np.all(f_cpu >= np.asarray(kd)) and np.all(f_gpu >= np.asarray(kd) * (1 - 1e-6))
     bound = product_bound(fac, wi, wo, quant, TOL[f"gpu_lookup_{texture_format}"])
     err = np.abs(f_gpu - f_cpu)
     assert np.all(err <= bound), f"worst excess {np.max(err - bound):.3g} at {np.argmax((err - bound).max(1))}"

@@ -37,7 +37,7 @@ from brdfactor.render.renderer import Renderer
 from brdfactor.render.shaders import PROJECTION_EXPR, SHADER_LANGS, projection_lines, shader_header
 from brdfactor.testing import TOL
 
-from .scenes import camera, cpu_shade, gpu_or_skip, psnr, smooth_texture, some_lights, uv_sphere
+from .scenes import camera, cpu_shade, gpu_or_skip, psnr, map_texture, smooth_texture, some_lights, uv_sphere
 
 GLSLANG = shutil.which("glslangValidator") or "/usr/bin/glslangValidator"
 needs_glslang = pytest.mark.skipif(not os.path.exists(GLSLANG), reason="glslangValidator is not installed")
@@ -246,7 +246,7 @@ def test_renderer_draws_every_map(map_name):
     shading of its G-buffer (as test_gpu_render does for the built-in maps)."""
     gpu_or_skip()
     renderer, mesh, cam, lights = Renderer(), uv_sphere(), camera(96), some_lights(3)
-    fac = FactoredBRDF([smooth_texture(12 + 8 * k, k) for k in range(3)], [3.0, 2.0, 1.5], "pqpd", map_name)
+    fac = FactoredBRDF([map_texture(map_name, 12 + 8 * k, k) for k in range(3)], [3.0, 2.0, 1.5], "pqpd", map_name)
     res = renderer.render(mesh, fac, cam, lights, texture_format="float16")
     gb = renderer.gbuffer(mesh, cam)
     cpu, _ = cpu_shade(gb, lambda l, v: fac.eval(l, v, quantize=16), cam, lights)

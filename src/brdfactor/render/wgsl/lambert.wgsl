@@ -7,10 +7,14 @@ struct BrdfMaterial {
 
 @group(1) @binding(8) var<uniform> brdf_material: BrdfMaterial;
 
-fn brdf_view(v: vec3<f32>) -> vec3<f32> {
-    return brdf_material.alpha.rgb;
+struct BrdfView {
+    f: vec3<f32>,
+};
+
+fn brdf_view(v: vec3<f32>) -> BrdfView {
+    return BrdfView(brdf_material.alpha.rgb);
 }
 
-fn brdf_light(l: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
-    return vec3<f32>(1.0);
+fn brdf_light(l: vec3<f32>, v: vec3<f32>, fv: BrdfView) -> vec3<f32> {
+    return fv.f;
 }

@@ -3,10 +3,10 @@
 //   L = sum_k I_k f(l_k, v) max(n.l_k, 0)      (point lights: I_k / d_k^2)
 //
 // with l, v in the local frame (t, b = n x t, n) of the pixel; 0 when v.z <= 0 or
-// l.z <= 0 (the horizon rule of BRDFSource). The BRDF is split into a view factor
-// brdf_view(v) (alpha and every factor read at wo, hoisted out of the light loop)
-// and brdf_light(l, v) (the rest); both are generated per material and pasted
-// at the BRDF marker below. Display colour = srgb(tonemap(exposure * L)), exactly
+// l.z <= 0 (the horizon rule of BRDFSource). The BRDF is split into a view part
+// fv = brdf_view(v) (alpha and every factor read at wo, per product term, hoisted out
+// of the light loop) and brdf_light(l, v, fv) (kd + the rest); both are generated per
+// material (brdfactor.render.shaders) and pasted at the BRDF marker below. Display colour = srgb(tonemap(exposure * L)), exactly
 // brdfactor.render.scene.tonemap.
 
 struct Frame {
@@ -105,7 +105,7 @@ fn shade(s: Surface) -> vec3<f32> {
         }
         let l = vec3<f32>(dot(lw, s.t), dot(lw, s.b), dot(lw, s.n));
         if (l.z > 0.0) {
-            radiance = radiance + e * fv * brdf_light(l, v) * l.z;
+            radiance = radiance + e * brdf_light(l, v, fv) * l.z;
         }
     }
     return radiance;

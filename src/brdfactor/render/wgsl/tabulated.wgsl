@@ -13,11 +13,15 @@ struct BrdfMaterial {
 @group(1) @binding(1) var brdf_table: texture_3d<f32>;
 @group(1) @binding(8) var<uniform> brdf_material: BrdfMaterial;
 
-fn brdf_view(v: vec3<f32>) -> vec3<f32> {
-    return brdf_material.alpha.rgb;
+struct BrdfView {
+    scale: vec3<f32>,
+};
+
+fn brdf_view(v: vec3<f32>) -> BrdfView {
+    return BrdfView(brdf_material.alpha.rgb);
 }
 
-fn brdf_light(l: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+fn brdf_light(l: vec3<f32>, v: vec3<f32>, fv: BrdfView) -> vec3<f32> {
     let pi = 3.14159265358979324;
     let h = normalize(l + v);
     let d = brdf_difference_vector(l, h);
@@ -28,5 +32,5 @@ fn brdf_light(l: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
         phi_d = phi_d + pi;
     }
     let uvw = vec3<f32>(phi_d / pi, theta_d / (0.5 * pi), sqrt(theta_h / (0.5 * pi)));
-    return textureSampleLevel(brdf_table, brdf_sampler, uvw, 0.0).rgb;
+    return fv.scale * textureSampleLevel(brdf_table, brdf_sampler, uvw, 0.0).rgb;
 }
