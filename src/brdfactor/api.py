@@ -7,13 +7,14 @@ and the command line accept any spec that :func:`~brdfactor.registry.open_source
 from __future__ import annotations
 
 from .base.source import SampleSet
+from .factor.auto import DEFAULT_BUDGET, auto_fit
 from .factor.fit import fit as _factor_fit
 from .factor.config import FitConfig
 from .factor.io import load as load_factored
 from .factor.model import FactoredBRDF
 from .registry import open_source
 
-__all__ = ["fit", "load_factored", "FitConfig", "FactoredBRDF"]
+__all__ = ["fit", "fit_auto", "load_factored", "FitConfig", "FactoredBRDF"]
 
 
 def fit(source, config: FitConfig | None = None, **kw) -> FactoredBRDF:
@@ -47,3 +48,11 @@ def fit(source, config: FitConfig | None = None, **kw) -> FactoredBRDF:
     """
     src = source if isinstance(source, SampleSet) else open_source(source)
     return _factor_fit(src, config, **kw)
+
+
+def fit_auto(source, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDGET, samples=None,
+             progress: bool = True) -> FactoredBRDF:
+    """``brdfactor fit --auto``: the representation of least held-out error within *budget*
+    bytes (:func:`brdfactor.factor.auto.auto_fit` of ``open_source(source)``); the candidates
+    and why the winner won are in ``meta["auto"]``."""
+    return auto_fit(open_source(source), config, budget=budget, samples=samples, progress=progress)

@@ -41,6 +41,8 @@ TOL = {
     "merl_cell_weights": 1e-3,  # MERL cell measures over above-horizon centres vs 4*pi^2
     "scattered_interp": 1e-12,  # scattered interpolant at its own samples / swapped pairs
     "planted_fit": 1e-3,       # relative RMS of recovering planted factors
+    "planted_sum": 5e-3,       # log RMSE of recovering a planted kd + sum of products (LM from the residual start)
+    "lm_gradient": 1e-6,       # sumfit normal-equation gradient vs central differences (relative to its largest)
     "lookup_exact": 1e-12,     # FactoredBRDF.eval vs an independent GPU-lookup reimplementation (relative)
     "cv_exact": 1e-3,          # pooled held-out rel RMS when the data lie in the model class
     "cv_exact_max": 5e-2,      # ... and its largest held-out relative error (sparse rim texels; a misaligned

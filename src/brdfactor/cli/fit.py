@@ -7,15 +7,22 @@ from __future__ import annotations
 
 import argparse
 
-from ..api import fit
+from ..api import fit, fit_auto
+from ..errors import InputError
+from ..factor.auto import DEFAULT_BUDGET, candidate_table
 from ..factor.config import FitConfig, cli_options
 from ..factor.io import save
+
+#: the options that --auto chooses (giving one with --auto is an error)
+AUTO_CHOOSES = ("layout", "map", "resolution", "lam", "kd")
 
 EXAMPLES = """\
 examples:
   brdfactor fit satin -o satin.bfac --resolution 32 --lam 0.1
   brdfactor fit ../shared/data/curet/abrdf.dat#5 -o leather.bfac --layout hd --lam auto --cv 5
   brdfactor fit ggx:alpha=0.2 -o ggx.bfac --interpolation linear --refine 2
+  brdfactor fit ../shared/data/merl-nbrdf/gold-paint.h5 -o gold.bfac --auto --budget 6204
+  brdfactor fit ../shared/data/merl-nbrdf/chrome.h5 -o chrome.bfac --layout pqpd+pqpd --map polar,polar_sqrt,polar,polar,polar_sqrt,polar --resolution 128 --kd
 """
 
 
@@ -42,10 +49,30 @@ def register(sub):
             text += f"; one of: {', '.join(choices)}"
         if default is not None:
             text += f" (default {default})"
+        if meta.get("flag"):
+            p.add_argument(_flag(f.name), dest=f.name, action="store_const", const="on", default=None, help=meta["help"])
+            continue
         # parsed (and validated) by FitConfig in run(): errors are one clean line, exit 2
         p.add_argument(_flag(f.name), dest=f.name, default=None, metavar=metavar, help=text)
+    p.add_argument("--auto", action="store_true",
+                   help="choose layout, maps, resolutions, kd and lambda by held-out error within --budget "
+                        "(prints the candidates' errors); the model the evaluation calls best")
+    p.add_argument("--budget", default=None, metavar="BYTES",
+                   help=f"8-bit storage the --auto model may take, in bytes (default {DEFAULT_BUDGET}: the "
+                        "paper's 2x32x32 maps)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
+
+
+def parse_budget(text) -> int:
+    """``--budget`` text -> bytes (a positive integer)."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        raise InputError(f"--budget must be a number of bytes, got {text!r}") from None
+    if value <= 0:
+        raise InputError(f"--budget must be > 0 bytes, got {text!r}")
+    return value
 
 
 def config_from_args(args) -> FitConfig:
@@ -124,8 +151,20 @@ def advice(fac) -> str | None:
 
 def run(args) -> int:
     config = config_from_args(args)
-    fac = fit(args.source, config, progress=not args.no_progress)
+    if args.budget is not None and not args.auto:
+        raise InputError("--budget is the storage limit of --auto; add --auto")
+    if args.auto:
+        given = [f"--{name}" for name in AUTO_CHOOSES if getattr(args, name, None) is not None]
+        if given:
+            raise InputError(f"--auto chooses {', '.join(AUTO_CHOOSES)}; drop {', '.join(given)}")
+        budget = DEFAULT_BUDGET if args.budget is None else parse_budget(args.budget)
+        fac = fit_auto(args.source, config, budget=budget, progress=not args.no_progress)
+    else:
+        fac = fit(args.source, config, progress=not args.no_progress)
     path = save(fac, args.output)
+    if args.auto:
+        print(f"fit --auto within {fac.meta['auto']['budget']} B:")
+        print(candidate_table(fac.meta["auto"]))
     print(summary(fac))
     hint = advice(fac)
     if hint:

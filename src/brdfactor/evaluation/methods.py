@@ -33,6 +33,9 @@ two textures, :data:`TEXEL_BUDGET` = 2 × 32 × 32 = 2048 texels per colour chan
                    (Ngan et al. 2005; :mod:`brdfactor.baselines.ngan2005`), anisotropic
                    (αx, αy) when the source is;
 ``ggx2``           the same with two GGX lobes.
+``npf``            Bagher, Snyder & Nowrouzezahrai 2016's non-parametric factor microfacet
+                   model, **at its own storage** (90-entry D, F, G tables per channel, log8):
+                   :mod:`brdfactor.baselines.bagher2016`; isotropic sources only.
 =================  =====================================================================
 
 Each :class:`Method` has ``fit(source, seed=0) -> BRDFSource``; the model has
@@ -50,9 +53,14 @@ from dataclasses import dataclass, field
 
 from ..base.registry import Registry
 from ..baselines import get_baseline
+from ..baselines.bagher2016 import REFERENCE as _BAGHER
+from ..baselines.bagher2016 import fit_bagher2016
 from ..baselines.ngan2005 import REFERENCE as _NGAN
 from ..baselines.ngan2005 import fit_ngan2005
 from ..errors import InputError
+from ..factor.auto import SCATTERED as AUTO_SCATTERED
+from ..factor.auto import auto_fit
+from ..factor.config import FitConfig
 from ..factor.fit import fit as fit_factors
 from ..base.source import require_source
 from ._scattered import is_scattered
@@ -79,17 +87,20 @@ BEST_VARIANTS = [{"layout": lay, "map": mp, "lam": lam}
                  for lay in ("pqp", "hd") for mp in ("parabolic", "concentric") for lam in (0.01, 0.1, 1.0)]
 #: the held-out error that ``select`` minimises: (storage, metric)
 SELECT_METRIC = ("8bit", "log_rmse")
-BEST_OPTIONS = {"layout": "pqp", "map": "parabolic", "resolution": 32, "lam": PAPER_LAM,
-                "solver": "fast", "weights": "uniform", "interpolation": "log", "select": BEST_VARIANTS}
+#: ``best`` is exactly ``brdfactor fit --auto`` at the default budget (:mod:`brdfactor.factor.auto`):
+#: the candidate of least held-out error among 2-D products, polar factors, kd and sums of
+#: products; λ by CV of the hd product for scattered sources. (``BEST_VARIANTS`` was its
+#: selection until brdfactor 0.3: pqp/hd × parabolic/concentric × λ, one product.)
+BEST_OPTIONS = {"auto": True}
 #: λ grid of ``best`` on scattered data. ``factor.cv.LAM_GRID`` (1e-4 .. 10) is too low for
 #: CURET: on samples 1, 5, 12, 30, 45, 61 the CV error still falls at its top (10); on this
 #: grid samples 1, 5, 61 choose 30, 10, 100 (interior minima).
-SCATTERED_LAM_GRID = (3.0, 10.0, 30.0, 100.0, 300.0)
+SCATTERED_LAM_GRID = AUTO_SCATTERED["lam_grid"]
 #: Overrides of ``best`` for scattered measured sources (CURET): λ by 3-fold CV over
 #: :data:`SCATTERED_LAM_GRID` on the training data only (nested inside the evaluation's
 #: K-fold CV), no layout selection (a nested CV per variant would multiply the cost by the
 #: number of variants): the hd layout, parabolic maps (see :data:`BEST_EVIDENCE`).
-BEST_SCATTERED = {"lam": "auto", "lam_grid": SCATTERED_LAM_GRID, "cv": 3, "select": None, "layout": "hd"}
+BEST_SCATTERED = AUTO_SCATTERED  # what fit --auto does on scattered data
 #: The study behind the choices (``evaluation/tests/study_best.py`` reproduces it: 50 000
 #: fit pairs, 20 000 validation pairs, each model in its own 8-bit storage):
 BEST_EVIDENCE = """\
@@ -130,10 +141,11 @@ class Method:
         Registry key (``paper``, ``best``, ``svd1``, ...).
     description : str
         One line for tables and reports.
-    family : {"homomorphic", "separable", "analytic-fit"}
+    family : {"homomorphic", "separable", "analytic-fit", "npf"}
         :func:`brdfactor.factor.fit` (a FactoredBRDF), a baseline of
-        :mod:`brdfactor.baselines` (a SeparableBRDF), or an analytic model fitted by
-        :func:`brdfactor.baselines.ngan2005.fit_ngan2005` (a MicrofacetFit).
+        :mod:`brdfactor.baselines` (a SeparableBRDF), an analytic model fitted by
+        :func:`brdfactor.baselines.ngan2005.fit_ngan2005` (a MicrofacetFit), or the tabulated
+        microfacet model of :func:`brdfactor.baselines.bagher2016.fit_bagher2016` (an NPFModel).
     options : dict
         Keyword arguments of the fit (homomorphic, analytic-fit) or of ``Baseline.fit``
         plus ``"baseline"`` (the baseline's registry name).
@@ -166,16 +178,16 @@ class Method:
         seed : int
             Seeds sampling, folds and initialisation: same seed, same model.
         samples : None, int or SampleSet
-            Homomorphic and analytic-fit methods: the fit samples (default: the
+            Homomorphic, analytic-fit and npf methods: the fit samples (default: the
             measurements of a measured source, else 200 000 random pairs, 50 000 for
-            analytic fits). Separable baselines sample the source on their texel grid
-            and ignore it.
+            analytic fits, 100 000 for npf). Separable baselines sample the source on
+            their texel grid and ignore it.
         progress : bool
             tqdm bars inside the fit.
 
         Returns
         -------
-        FactoredBRDF, SeparableBRDF or MicrofacetFit
+        FactoredBRDF, SeparableBRDF, MicrofacetFit or NPFModel
             With ``meta["method"]`` and ``meta["fit_time_s"]`` (wall seconds).
         """
         src = require_source(source, f"method {self.name}")
@@ -184,6 +196,8 @@ class Method:
             model = self._fit_homomorphic(src, seed, samples, progress)
         elif self.family == "analytic-fit":
             model = fit_ngan2005(src, seed=seed, samples=samples, progress=progress, **self.options_for(src))
+        elif self.family == "npf":
+            model = fit_bagher2016(src, seed=seed, samples=samples, progress=progress, **self.options_for(src))
         else:
             model = self._fit_separable(src, seed)
         model.meta["fit_time_s"] = time.perf_counter() - t0
@@ -191,8 +205,11 @@ class Method:
         return model
 
     def _fit_homomorphic(self, src, seed, samples, progress):
-        """A FactoredBRDF of *src*: one fit, or the best of the ``select`` variants."""
+        """A FactoredBRDF of *src*: one fit, ``fit --auto``, or the best of the ``select`` variants."""
         opts = self.options_for(src)
+        if opts.pop("auto", False):
+            # validation=0: the evaluation does its own validation (evaluate.py)
+            return auto_fit(src, FitConfig(seed=seed, validation=0), samples=samples, progress=progress)
         variants = opts.pop("select", None)
         n_sel = int(opts.pop("select_pairs", SELECT_PAIRS))
         if not variants:
@@ -251,10 +268,10 @@ METHODS = Registry("method", (
     Method("paper-fast", "the paper's settings (λ=0.1, uniform, 32×32 parabolic pqp) with the direct "
            "solver: the same linear system as QMR, solved by Cholesky (for large batches)", "homomorphic",
            {**PAPER_OPTIONS, "solver": "fast"}, _MCCOOL),
-    Method("best", "homomorphic at 2×32×32 texels, log interpolation and log8 textures; layout (pqp, hd), "
-           "map (parabolic, concentric) and λ chosen by held-out error; λ by CV for scattered data",
-           "homomorphic", BEST_OPTIONS,
-           _MCCOOL + " (+ brdfactor: log interpolation, log8 storage, selection, λ by CV)", BEST_SCATTERED),
+    Method("best", "brdfactor fit --auto within 6,204 B (the paper's 2×32×32): 2-D products, polar (1-D) "
+           "factors, an additive kd and sums of products, chosen by held-out error; log8 textures; for "
+           "scattered data the hd product with λ by CV", "homomorphic", BEST_OPTIONS,
+           _MCCOOL + " (+ brdfactor: log interpolation, log8, polar factors, kd, sums, selection)"),
     _separable("svd1", "Kautz–McCool first SVD term g(ωi)·h(ωo), 2 textures 32×32",
                "kautz1999-svd", 1, "wiwo", _KAUTZ),
     _separable("svd-hd", "Kautz–McCool first SVD term in the half/difference frame g(h)·h(d), 32×32",
@@ -279,6 +296,9 @@ METHODS = Registry("method", (
            "analytic-fit", {"lobes": 1}, _NGAN),
     Method("ggx2", "Lambert + 2 GGX lobes, fitted in log space from several starts and from the 1-lobe fit "
            "(own storage)", "analytic-fit", {"lobes": 2}, _NGAN),
+    Method("npf", "non-parametric factor microfacet model kd + ks·D(θh)·F(θd)·G(θi)·G(θo)/(4 cosθi cosθo): "
+           "90-entry tables per channel (log8), fitted in log space; isotropic sources only (own storage)",
+           "npf", {}, _BAGHER),
 ), key=lambda m: m.name, describe=lambda m: m.description)
 
 #: the methods of a default comparison (a report's default is

@@ -381,7 +381,9 @@ def _stage_metrics(plan: _Plan, work: _Work):
             "fit_s": r.get("fit_time_s")}
         fac = work.approxs[m.name]
         if isinstance(fac, FactoredBRDF):
-            work.mat["methods"][m.name]["alpha"] = [float(a) for a in np.asarray(fac.alphas).reshape(-1)]
+            work.mat["methods"][m.name]["alpha"] = [float(a) for a in fac.alphas[0]]  # the swatch: term 1
+            if len(fac.alphas) > 1 or fac.has_kd:
+                work.mat["methods"][m.name]["formula"] = fac.formula()
     work.mat["validation"] = work.results[plan.methods[0].name]["validation"].get("kind", "")
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import FitError, InputError, unknown_choice
 from .layout import Layout
-from .layouts import LAYOUTS
+from .layouts import LAYOUTS, get_layout
 from .maps import MAPS, HemisphereMap, get_map
 from .memory import parse_bytes
 from .model import INTERPOLATIONS
@@ -40,11 +40,17 @@ INVALID = ("mask", "floor")
 MAX_RESOLUTION = 1024
 
 
-def _opt(help_text: str, *, metavar: str | None = None, choices=None, parse=str, cli: bool = True) -> dict:
+def _opt(help_text: str, *, metavar: str | None = None, choices=None, parse=str, cli: bool = True,
+         flag: bool = False) -> dict:
     """Field metadata: the help text, metavar, choices (a callable: registries load
     lazily) and text parser of the field's command-line option; ``cli=False`` keeps it
-    off the command line."""
-    return {"help": help_text, "metavar": metavar, "choices": choices, "parse": parse, "cli": cli}
+    off the command line; ``flag=True`` makes it a switch without a value."""
+    return {"help": help_text, "metavar": metavar, "choices": choices, "parse": parse, "cli": cli, "flag": flag}
+
+
+def parse_flag(text) -> bool:
+    """A switch given on the command line -> True."""
+    return True
 
 
 def parse_resolution(text: str):
@@ -112,7 +118,7 @@ class FitConfig:
     Attributes
     ----------
     layout : str or Layout
-        Factor layout (:data:`brdfactor.factor.layouts.LAYOUTS`).
+        Factor layout (:data:`brdfactor.factor.layouts.LAYOUTS`), or a sum ``"A+B"``.
     map : str, HemisphereMap, or a tuple/list of them (one per texture)
         Hemisphere map (:data:`brdfactor.factor.maps.MAPS`; ``NAME:shrink=S``).
     resolution : int, (H, W), or a list of them (one per texture)
@@ -143,9 +149,17 @@ class FitConfig:
         Bytes the fit may use (None: 3/4 of the memory available); see :mod:`.memory`.
     interpolation : {None, "log", "linear"}
         Lookup interpolation of the model; None: ``"linear"`` with ``refine``, else ``"log"``.
+    kd : bool
+        Fit an additive diffuse term, kd + α·∏ T (:mod:`.sumfit`).
+    steps : int >= 1
+        Levenberg–Marquardt steps of a fit with kd or a sum layout (``"pqpd+pqpd"``).
+    isotropic_approx : bool
+        Allow polar (1-D) maps on an anisotropic source: an isotropic approximation, asked for.
     """
 
-    layout: str | Layout = field(default="pqp", metadata=_opt("factor layout", choices=lambda: LAYOUTS.choices))
+    layout: str | Layout = field(default="pqp", metadata=_opt(
+        "factor layout, or a sum of up to 3 of them such as pqpd+pqpd", metavar="LAYOUT[+LAYOUT...]",
+        choices=lambda: LAYOUTS.choices))
     map: str | HemisphereMap | tuple = field(default="parabolic", metadata=_opt(
         "hemisphere map, NAME or NAME:shrink=S", metavar="MAP", choices=lambda: MAPS.choices))
     resolution: int | tuple | list = field(default=32, metadata=_opt(
@@ -180,10 +194,22 @@ class FitConfig:
         "lookup interpolation of the model: log (default; geometric, exactly the model the linear system "
         "solves, stored as log8 textures) or linear (the 2001 paper's filtering of texel values, stored as "
         "unorm8; the default with --refine)", choices=lambda: INTERPOLATIONS))
+    kd: bool = field(default=False, metadata=_opt(
+        "fit an additive diffuse term: f ~ kd + alpha * prod (Levenberg-Marquardt in log space; never worse "
+        "on the fit samples than the product alone)", parse=parse_flag, flag=True))
+    steps: int = field(default=15, metadata=_opt(
+        "Levenberg-Marquardt steps of a fit with --kd or a sum layout such as pqpd+pqpd", metavar="N",
+        parse=parse_int))
+    isotropic_approx: bool = field(default=False, metadata=_opt(
+        "allow polar (1-D) maps on an anisotropic source: fit an isotropic approximation of it",
+        parse=parse_flag, flag=True))
 
     def __post_init__(self):
         self._check_choices()
         self._check_numbers()
+        if self.refine and (self.kd or get_layout(self.layout).n_terms > 1):
+            raise FitError("refine is for a single product without kd; a fit with kd or a sum of products "
+                           "is already refined jointly (steps)")
         if self.refine and self.interpolation == "log":
             raise FitError("refine fits the linear-interpolation product; with interpolation='log' the "
                            "least-squares solution is already exact (use refine=0, or interpolation='linear')")
@@ -195,7 +221,7 @@ class FitConfig:
 
     def _check_per_texture(self) -> None:
         """Lists of resolutions or maps give one entry per texture of the layout."""
-        layout = self.layout if isinstance(self.layout, Layout) else LAYOUTS[self.layout]
+        layout = get_layout(self.layout)
         names = ", ".join(layout.texture_names)
         for what, value in (("resolution", self.resolution), ("map", self.map)):
             if isinstance(value, list) or (what == "map" and isinstance(value, tuple)):
@@ -204,8 +230,8 @@ class FitConfig:
                                      f"{layout.n_textures} textures ({names}): give one, or one per texture")
 
     def _check_choices(self) -> None:
-        if not isinstance(self.layout, Layout) and self.layout not in LAYOUTS:
-            LAYOUTS[self.layout]  # raises, listing the layouts
+        if not isinstance(self.layout, Layout):
+            get_layout(self.layout)  # raises, listing the layouts (sums: "pqpd+pqpd")
         if not isinstance(self.solver, Solver) and self.solver not in SOLVERS:
             SOLVERS[self.solver]
         for name, value, valid in (("weights", self.weights, WEIGHTS), ("invalid", self.invalid, INVALID)):
@@ -218,7 +244,7 @@ class FitConfig:
         if not (self.lam == "auto" or (np.isscalar(self.lam) and not isinstance(self.lam, str)
                                        and float(self.lam) >= 0)):
             raise InputError(f"lam must be a number >= 0 or 'auto', got {self.lam!r}")
-        for name, low in (("seed", 0), ("validation", 0), ("refine", 0)):
+        for name, low in (("seed", 0), ("validation", 0), ("refine", 0), ("steps", 1)):
             value = getattr(self, name)
             if not _integral(value) or value < low:
                 raise InputError(f"{name} must be an integer >= {low}, got {value!r}")

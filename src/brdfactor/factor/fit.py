@@ -36,6 +36,7 @@ The body of :func:`fit` is a sequence of named stages: :func:`~brdfactor.factor.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -43,6 +44,7 @@ from ..base.source import BRDFSource, SampleSet, eval_chunked
 from .._progress import progress_bar
 from ..directions.sampling import sample_pairs
 from ..errors import FitError, InputError
+from .layouts import get_layout
 from . import memory
 from .config import DEFAULT_SAMPLES, INVALID, WEIGHTS, FitConfig
 from .cv import LAM_GRID, cross_validate, holdout_errors, select_lambda
@@ -53,8 +55,9 @@ from .model import FactoredBRDF
 from .refine import gauss_newton
 from .report import FitReport
 from .smoothness import Regulariser
-from .solvers import get_solver
-from .system import Problem
+from .solvers import SolveResult, get_solver
+from .sumfit import fit_sum, initial_terms, objective
+from .system import Problem, observed_unknowns, rows_matrix, taps
 
 #: metrics on the fit samples use at most this many (a seeded subset)
 METRIC_ROWS = 50_000
@@ -86,13 +89,31 @@ def build_model(problem, X, observed, meta=None, name=None, interpolation="linea
                         interpolation=interpolation)
 
 
+def build_sum_model(problem, X, observed, kd, meta=None, name=None, interpolation="log") -> FactoredBRDF:
+    """Solutions ``X`` (one ``(n_k, 3)`` per term of ``problem.terms()``) and *kd* ->
+    :class:`FactoredBRDF` of the whole layout: each term normalised by :func:`build_model`
+    (textures in (0, 1], its scale in its α)."""
+    textures, alphas = [None] * problem.layout.n_textures, []
+    for k, (prob, x, obs) in enumerate(zip(problem.terms(), X, observed)):
+        part = build_model(prob, x, obs, interpolation=interpolation)
+        for local, t in enumerate(problem.layout.term_textures(k)):
+            textures[t] = part.textures[local]
+        alphas.append(part.alphas[0])
+    return FactoredBRDF(textures, np.array(alphas), problem.layout, problem.maps, meta=meta, name=name,
+                        interpolation=interpolation, kd=kd)
+
+
 class _Builder:
-    """Solutions of one fit -> models: :func:`build_model` with the fit's name and interpolation."""
+    """Solutions of one fit -> models: :func:`build_model` (or :func:`build_sum_model` for a
+    list of term solutions) with the fit's name and interpolation."""
 
     def __init__(self, name: str, interpolation: str):
         self.name, self.interpolation = name, interpolation
 
-    def __call__(self, problem, X, observed, meta=None) -> FactoredBRDF:
+    def __call__(self, problem, X, observed, meta=None, kd=None) -> FactoredBRDF:
+        if isinstance(X, list):
+            return build_sum_model(problem, X, observed, kd, meta=meta, name=self.name,
+                                   interpolation=self.interpolation)
         return build_model(problem, X, observed, meta=meta, name=self.name, interpolation=self.interpolation)
 
 
@@ -132,6 +153,78 @@ def solve(problem, data: FitData, config: FitConfig, lam: float, progress: bool 
         result.info["gauss_newton"] = gn
         refine_s = gn["time_s"]
     return X, result, refine_s
+
+
+def is_sum(config: FitConfig) -> bool:
+    """True when the fit is nonlinear: an additive kd or a sum of products (:mod:`.sumfit`)."""
+    return bool(config.kd) or get_layout(config.layout).n_terms > 1
+
+
+#: kd of the starting point: this fraction of the channel's 2nd-percentile value
+KD_START = 0.5
+
+
+def solve_terms(problem, data: FitData, config: FitConfig, lam: float, progress: bool = True):
+    r"""The fit of :math:`k_d + \sum_k P_k` (:mod:`brdfactor.factor.sumfit`): homomorphic solves
+    of each term for the starting point, then Levenberg–Marquardt. Never worse on the fit
+    objective than the first term's product alone (kept if the joint fit does not beat it).
+    Returns ``(X list, kd (3,), SolveResult, observed list)``."""
+    t0 = time.perf_counter()
+    terms = problem.terms()
+    make_reg = _regulariser(data)
+    regs = [make_reg(p, lam) for p in terms]
+
+    def linear(prob, smp):
+        return solve(prob, replace(data, samples=smp), config, lam, progress=False)[0]
+
+    f = np.exp(data.samples.b)
+    kd0 = np.array([KD_START * np.quantile(f[data.samples.c[:, ch] > 0, ch], 0.02) for ch in range(3)]) \
+        if config.kd else np.zeros(3)
+    with progress_bar(progress, 3, f"fitting {'kd + ' if config.kd else ''}{problem.layout.n_terms} term(s) "
+                                   "(Levenberg-Marquardt)") as bar:
+        X0 = initial_terms(terms, data.samples, linear, kd0 if config.kd else None)
+        res = fit_sum(terms, data.samples, regs, X0, kd0, steps=config.steps, use_kd=config.kd, seed=config.seed)
+        bar.update(3)
+    X, kd = res.X, res.kd
+    fallback = False
+    if len(terms) == 1:  # kd + one product: the product alone (kd = 0) is a feasible point
+        plain = linear(terms[0], data.samples)
+        fallback = objective(terms, data.samples, [plain], np.zeros(3), regs, config.seed) < \
+            objective(terms, data.samples, X, kd, regs, config.seed)
+        if fallback:
+            X, kd = [plain], np.zeros(3)
+    observed = [observed_unknowns(rows_matrix(*taps(p, data.samples.wi, data.samples.wo), p.n_unknowns),
+                                  data.samples.c) for p in terms]
+    info = {"levenberg_marquardt": res.to_dict(), "kd_start": kd0.tolist(), "fell_back_to_product": bool(fallback)}
+    result = SolveResult(f"{config.solver}+lm", [int(a) for a in res.steps], [float(o[-1]) for o in res.objective],
+                         [True] * 3, time.perf_counter() - t0, info)
+    return X, kd, result, observed
+
+
+def check_symmetry(src, problem, config: FitConfig) -> None:
+    """Polar (1-D) maps model an isotropic BRDF: on an anisotropic source they are an error
+    unless ``config.isotropic_approx`` asks for that approximation."""
+    polar = [problem.layout.texture_names[t] for t, m in enumerate(problem.maps) if m.dims == 1]
+    if polar and not src.isotropic and not config.isotropic_approx:
+        what = "is not known to be isotropic" if isinstance(src, SampleSource) else "is anisotropic"
+        raise InputError(f"{src.name} {what}, but the maps of {', '.join(polar)} are polar (1-D: θ "
+                         "only), which cannot represent it; use 2-D maps (parabolic, concentric, orthographic) "
+                         "or allow the isotropic approximation (isotropic_approx=True, --isotropic-approx)")
+
+
+def check_validation(src, data: FitData, config: FitConfig) -> None:
+    """A fit with kd or a sum of products is validated on fresh pairs of the source; the
+    held-out refits of scattered or interpolated measurements are single-product only."""
+    if not is_sum(config):
+        return
+    held_out = data.scattered or (data.origin != "random pairs"
+                                  and (isinstance(src, SampleSource) or src.interpolates))
+    if held_out and (config.validation or config.cv):
+        raise InputError(f"{src.name}: a fit with kd or a sum of products is validated on fresh pairs of the "
+                         "source, but this source is validated on held-out measurements (refits of a single "
+                         "product); use a single-product layout without kd, or validation=0 (--validation 0)")
+    if config.lam == "auto" and data.scattered:
+        raise InputError("lam='auto' with kd or a sum of products is not supported on scattered data")
 
 
 def _fit_sample_errors(fac, data: FitData, seed: int) -> dict:
@@ -263,6 +356,7 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     src = _source(source, samples)
     config = _config(config, overrides, samples)
     problem = Problem.make(config.layout, config.map, config.resolution)
+    check_symmetry(src, problem, config)
     solver, memory_note = memory.plan(problem, expected_rows(src, samples, config), config)
     if solver != config.solver:
         config = config.replace(solver=solver)
@@ -272,16 +366,23 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     data = prepare(src, samples if isinstance(samples, SampleSet) else None, config, progress)
     times["samples_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    lam, cv_report = choose_lambda(problem, data, config, build, progress)
+    check_validation(src, data, config)
+    lam, cv_report = choose_lambda(problem.terms()[0], data, config, build, progress)
     times["lambda_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    X, result, refine_s = solve(problem, data, config, lam, progress)
+    kd, observed = None, None
+    if is_sum(config):
+        X, kd, result, observed = solve_terms(problem, data, config, lam, progress)
+        refine_s = None
+    else:
+        X, result, refine_s = solve(problem, data, config, lam, progress)
+        observed = result.observed
     times["solve_s"] = time.perf_counter() - t0 - (refine_s or 0.0)
     if refine_s is not None:
         times["refine_s"] = refine_s
     if memory_note:
         result.info["memory_fallback"] = memory_note
-    fac = build(problem, X, result.observed)
+    fac = build(problem, X, observed, kd=kd)
     t0 = time.perf_counter()
     err, cv_report = score(fac, src, problem, data, config, lam, build, cv_report, progress)
     times["errors_s"] = time.perf_counter() - t0

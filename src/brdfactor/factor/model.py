@@ -173,6 +173,20 @@ class FactoredBRDF(BRDFSource):
                              "term: use .alphas (K, 3)")
         return self.alphas[0]
 
+    def term_models(self) -> list:
+        """Each product term alone as a single-product :class:`FactoredBRDF` (its textures,
+        maps and α; no kd): ``[self]`` for a product without kd."""
+        lay = self.layout
+        if lay.n_terms == 1 and not self.has_kd:
+            return [self]
+        out = []
+        for k in range(lay.n_terms):
+            texs = lay.term_textures(k)
+            out.append(FactoredBRDF([self.textures[t] for t in texs], self.alphas[k], lay.term_layout(k),
+                                    [self.maps[t] for t in texs], name=f"{self.name} [term {k + 1}]",
+                                    interpolation=self.interpolation))
+        return out
+
     def formula(self) -> str:
         """The model as text, e.g. ``kd + α·p(wi)·q(h)·p(wo) + α₂·p2(wi)·r2(d)``."""
         names, terms = self.layout.texture_names, self.layout.term_of_factor()

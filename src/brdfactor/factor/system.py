@@ -54,6 +54,9 @@ class Problem:
 
     @classmethod
     def make(cls, layout, maps, resolution) -> "Problem":
+        """A problem from a layout (or its spec), map(s) and resolution(s): a scalar
+        resolution R is an R×R texture for a 2-D map and a row of R texels (1×R) for a
+        polar (1-D) map; a list (or tuple) gives one entry per texture, each R or (H, W)."""
         layout = get_layout(layout)
         nt = layout.n_textures
         maps = [get_map(m) for m in maps] if isinstance(maps, (list, tuple)) else [get_map(maps)] * nt
@@ -62,10 +65,21 @@ class Problem:
         else:
             res = [resolution] * nt
         sizes = []
-        for r in res:
-            h, w = (r, r) if np.isscalar(r) else tuple(r)
+        for r, m in zip(res, maps):
+            h, w = ((1 if m.dims == 1 else r), r) if np.isscalar(r) else tuple(r)
             sizes.append((int(h), int(w)))
         return cls(layout, maps, sizes)
+
+    def terms(self) -> list:
+        """One single-product :class:`Problem` per term of a sum layout (``[self]`` for a product)."""
+        if self.layout.n_terms == 1:
+            return [self]
+        out = []
+        for k in range(self.layout.n_terms):
+            texs = self.layout.term_textures(k)
+            out.append(Problem(self.layout.term_layout(k), [self.maps[t] for t in texs],
+                               [self.sizes[t] for t in texs]))
+        return out
 
     @property
     def offsets(self) -> np.ndarray:
@@ -87,7 +101,8 @@ class Problem:
 
     def scaled(self, factor: float) -> "Problem":
         """The same problem at resolution × *factor* (at least 2 texels a side)."""
-        sizes = [(max(2, int(round(h * factor))), max(2, int(round(w * factor)))) for h, w in self.sizes]
+        sizes = [(1 if h == 1 else max(2, int(round(h * factor))), max(2, int(round(w * factor))))
+                 for h, w in self.sizes]  # a 1-D texture stays one row
         return Problem(self.layout, self.maps, sizes)
 
     def split(self, x: np.ndarray):

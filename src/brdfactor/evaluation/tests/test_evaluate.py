@@ -128,19 +128,18 @@ def test_paper_fast_is_paper():
     np.testing.assert_allclose(a.eval(wi, wo), b.eval(wi, wo), rtol=20 * TOL["solver_agree"])
 
 
-def test_best_options_dense_vs_scattered():
-    import brdfactor
+def test_best_is_fit_auto_dense_and_scattered():
+    """`best` is exactly fit --auto: candidates by held-out error on dense sources, the hd
+    product with λ by CV on scattered measurements."""
+    from brdfactor.factor.auto import SCATTERED
 
     best = get_method("best")
-    dense = best.options_for(brdfactor.open_source("ggx"))
-    assert dense["interpolation"] == "log" and "refine" not in dense
-    # layout x map x lambda variants, all within the texel budget
-    assert len(dense["select"]) == 12 and {v["layout"] for v in dense["select"]} == {"pqp", "hd"}
-    assert best.fit(open_source("blinn-phong:n=20"), seed=0, samples=4000).storage_8bit == "log8"
-    curet = brdfactor.open_source(f"{shared_path('curet', 'abrdf.dat')}#3")
-    sc = best.options_for(curet)
-    assert sc["lam"] == "auto" and sc["select"] is None and min(sc["lam_grid"]) > 1
-    assert sc["interpolation"] == "log" and sc["layout"] == "hd"
+    assert best.options_for(open_source("ggx")) == {"auto": True}
+    fac = best.fit(open_source("blinn-phong:n=20"), seed=0, samples=4000)
+    assert fac.storage_8bit == "log8" and fac.meta["auto"]["selected"] and fac.storage_bytes(8) <= 6204
+    assert SCATTERED["lam"] == "auto" and SCATTERED["layout"] == "hd" and min(SCATTERED["lam_grid"]) > 1
+    curet = open_source(f"{shared_path('curet', 'abrdf.dat')}#3")
+    assert best.options_for(curet) == {"auto": True}
 
 
 def test_specs_are_resolved_at_the_edge():

@@ -1,0 +1,239 @@
+r"""``fit --auto``: the model of least held-out error within a storage budget.
+
+Candidates (:func:`candidates`) span the representations of :mod:`brdfactor.factor`: the
+2001 paper's products of 2-D maps (``pqp``, ``hd``), polar (1-D) factors for isotropic
+sources (:mod:`~brdfactor.factor.maps.polar`), an additive diffuse term and sums of
+products (:mod:`~brdfactor.factor.sumfit`) — each sized to the largest resolution whose
+exact 8-bit storage (:func:`storage_bytes`: texels, α per term, kd, log8 constants) fits
+``budget`` (default :data:`DEFAULT_BUDGET`, the 2×32×32 maps of the paper).
+
+Selection never looks at the validation data a fit reports: every candidate is fitted to
+:data:`SELECT_TRAIN` of a seeded set of :data:`SELECT_PAIRS` pairs (the source's own
+measurements for a measured source) and scored on the rest (log RMSE of the 8-bit model,
+the fit's own objective); the winner is then refitted on the fit's full samples and
+validated as any fit is. Scattered measurements (CURET) keep the single setting of
+:data:`SCATTERED`: λ by K-fold CV of the products (a nested CV per candidate would
+multiply the cost by the number of candidates).
+"""
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._progress import progress_bar
+from ..base.source import SampleSet, eval_chunked, is_scattered
+from ..directions.sampling import sample_pairs
+from ..errors import InputError
+from .config import FitConfig
+from .fit import fit
+from .layouts import get_layout
+from .maps import get_map
+from .metrics import errors as error_metrics
+from .model import LOG8_PARAM_BYTES
+from .system import Problem
+
+#: bytes of the default budget: two 32×32 RGB maps at 8 bits, α and their log8 constants
+DEFAULT_BUDGET = 2 * 32 * 32 * 3 + 12 + 2 * LOG8_PARAM_BYTES
+#: pairs of the held-out selection and the fraction the candidates are fitted to
+SELECT_PAIRS, SELECT_TRAIN = 40_000, 0.8
+#: Levenberg–Marquardt steps of the candidates (ranking them needs fewer than the final fit)
+SELECT_STEPS = 8
+#: candidates fitted at once (each solve is mostly compiled code that releases the GIL)
+THREADS = 2
+#: the most texels of a polar (1-D) texture (more does not lower the held-out error)
+POLAR_MAX = 128
+#: most unknowns of a candidate fitted by Levenberg–Marquardt (kd or a sum): its dense steps cost
+#: O(n³); larger 2-D candidates are capped at this size instead of filling the budget
+LM_MAX_UNKNOWNS = 3000
+#: λ of 2-D and of polar candidates (held-out studies: flat between 1e-4 and 1e-2 for polar maps)
+LAM_2D, LAM_POLAR = 0.01, 0.01
+#: the setting for scattered measured sources
+SCATTERED = {"layout": "hd", "map": "parabolic", "lam": "auto", "lam_grid": (3.0, 10.0, 30.0, 100.0, 300.0),
+             "cv": 3}
+POLAR3 = ("polar", "polar_sqrt", "polar")  # p(θi, θo), q(θh), r(θd) of a polar pqpd
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One configuration :func:`auto_fit` tries: a label and its :class:`FitConfig` fields."""
+
+    label: str
+    options: dict
+
+    def storage_bytes(self) -> int:
+        return storage_bytes(self.options["layout"], self.options["map"], self.options["resolution"],
+                             self.options.get("kd", False))
+
+
+def storage_bytes(layout, maps, resolution, kd: bool = False) -> int:
+    """Exact 8-bit (log8) storage of a model of this shape, as
+    :meth:`~brdfactor.factor.model.FactoredBRDF.storage_bytes` counts it: RGB texels, α per term
+    (3 float32), kd (3 float32), two log8 constants per texture (6 float32)."""
+    prob = Problem.make(layout, maps, resolution)
+    texels = sum(h * w for h, w in prob.sizes)
+    lay = prob.layout
+    return texels * 3 + 12 * lay.n_terms + (12 if kd else 0) + LOG8_PARAM_BYTES * lay.n_textures
+
+
+def _largest(layout, maps, kd, budget, cap=None, fixed=None):
+    """The largest resolution R (every texture R, or R for the 2-D ones with *fixed* for the
+    polar ones) whose storage fits *budget*; None when even R = 4 does not."""
+    def res(r):
+        if fixed is None:
+            return r
+        return [fixed if get_map(m).dims == 1 else r for m in maps]
+
+    lm = kd or get_layout(layout).n_terms > 1
+    best = None
+    for r in range(4, (cap or 1024) + 1):
+        if storage_bytes(layout, maps, res(r), kd) > budget:
+            break
+        if lm and Problem.make(layout, maps, res(r)).n_unknowns > LM_MAX_UNKNOWNS:
+            break
+        best = res(r)
+    return best
+
+
+def candidates(isotropic: bool, budget: int = DEFAULT_BUDGET) -> list:
+    """The candidates of a source (2-D products and sums for any; polar and hybrid models
+    for isotropic ones), each at the largest resolution within *budget* bytes (module
+    docstring); those that do not fit are left out. InputError when none fits."""
+    specs = [("pqp", "parabolic", False, None, LAM_2D), ("hd", "concentric", False, None, LAM_2D)]
+    if isotropic:  # polar factors, sums of them, and a polar term plus a 2-D hd term (φd)
+        specs += [("pqpd", list(POLAR3), True, None, LAM_POLAR),
+                  ("pqpd+pqpd", list(POLAR3) * 2, True, None, LAM_POLAR),
+                  ("pqpd+pqpd+pqpd", list(POLAR3) * 3, True, None, LAM_POLAR),
+                  ("pqpd+hd", list(POLAR3) + ["concentric", "concentric"], True, POLAR_MAX, LAM_2D)]
+    else:  # 2-D maps only: kd and a second product
+        specs += [("pqp", "parabolic", True, None, LAM_2D), ("pqp+pqp", "parabolic", True, None, LAM_2D)]
+    out = []
+    for layout, maps, kd, fixed, lam in specs:
+        nt = get_layout(layout).n_textures
+        maps = maps if isinstance(maps, list) else [maps] * nt
+        polar = all(get_map(m).dims == 1 for m in maps)
+        res = _largest(layout, maps, kd, budget, cap=POLAR_MAX if polar else None, fixed=fixed)
+        if res is None:
+            continue
+        opts = {"layout": layout, "map": maps, "resolution": res if isinstance(res, list) else [res] * nt,
+                "lam": lam, "kd": kd}
+        out.append(Candidate(_label(layout, maps, opts["resolution"], kd), opts))
+    if not out:
+        smallest = min(storage_bytes("pqp", "parabolic", 4), storage_bytes("pqpd", list(POLAR3), 4, True))
+        raise InputError(f"budget {budget} B is below the smallest representable model ({smallest} B)")
+    return out
+
+
+def _label(layout, maps, res, kd) -> str:
+    sizes = []
+    for m, r in zip(maps, res):
+        sizes.append(f"{r}" if get_map(m).dims == 1 else f"{r}²")
+    kinds = sorted({get_map(m).map_name for m in maps})
+    return f"{'kd + ' if kd else ''}{layout} [{' '.join(sizes)}] ({', '.join(kinds)})"
+
+
+def _selection_sets(src, seed: int, progress: bool, n_pairs: int = SELECT_PAIRS):
+    """(train SampleSet, held-out SampleSet) of the selection (module docstring)."""
+    rng = np.random.default_rng([int(seed), 21])
+    ss = src.samples() if (src.measured and src.sample_fit) else None
+    if ss is None:
+        wi, wo = sample_pairs(n_pairs, "uniform", rng)
+        ss = SampleSet(wi, wo, eval_chunked(src, wi, wo, progress, "selection pairs"), weight=np.ones(len(wi)))
+    n = len(ss)
+    order = rng.permutation(n)
+    cut = int(SELECT_TRAIN * n)
+    parts = []
+    for rows in (np.sort(order[:cut]), np.sort(order[cut:])):
+        parts.append(SampleSet(ss.wi[rows], ss.wo[rows], ss.f[rows], ss.valid[rows],
+                               None if ss.weight is None else ss.weight[rows]))
+    return parts[0], parts[1]
+
+
+def _score(fac, held) -> dict:
+    f_hat = fac.eval(held.wi, held.wo, check=False, quantize=fac.storage_8bit)
+    return error_metrics(f_hat, held.f, held.valid, held.wi, held.wo)
+
+
+def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDGET, samples=None,
+             progress: bool = True, candidates_=None, select_pairs: int = SELECT_PAIRS):
+    """Fit every candidate within *budget* bytes, keep the one of least held-out log RMSE,
+    refit it on the fit's samples (module docstring).
+
+    Parameters
+    ----------
+    src : BRDFSource
+    config : FitConfig, optional
+        Options of the final fit (seed, samples, validation, weights, ...); its layout, maps,
+        resolutions, λ and kd are chosen here.
+    budget : int
+        Bytes of 8-bit storage the model may take.
+    samples : None, int or SampleSet
+        The final fit's samples (as :func:`brdfactor.factor.fit.fit`).
+    candidates_ : list of Candidate, optional
+        Instead of :func:`candidates`.
+    select_pairs : int
+        Pairs of the held-out selection of an unmeasured source (:data:`SELECT_PAIRS`, at most
+        the fit's sample count when one is given).
+
+    Returns
+    -------
+    FactoredBRDF
+        With ``meta["auto"]``: the budget, each candidate's label, options, storage, held-out
+        errors and time, the selected label and why.
+    """
+    config = config or FitConfig()
+    budget = int(budget)
+    if is_scattered(src):
+        fac = fit(src, config.replace(**SCATTERED), samples=samples, progress=progress)
+        fac.meta["auto"] = {"budget": budget, "candidates": [], "selected": "hd (scattered: λ by 3-fold CV)",
+                            "why": "scattered measurements: one setting, λ by cross-validation"}
+        return fac
+    cands = candidates_ if candidates_ is not None else candidates(bool(src.isotropic), budget)
+    if isinstance(samples, (int, np.integer)) and not isinstance(samples, bool):
+        select_pairs = min(int(select_pairs), int(samples))  # a small fit selects on as few pairs
+    elif samples is None and config.samples:
+        select_pairs = min(int(select_pairs), int(config.samples))
+    train, held = _selection_sets(src, config.seed, progress, int(select_pairs))
+    def one(cand):
+        t0 = time.perf_counter()
+        m = fit(src, config.replace(validation=0, cv=None, samples=None, steps=min(config.steps, SELECT_STEPS),
+                                    **cand.options), samples=train, progress=False)
+        e = _score(m, held)
+        return {"label": cand.label, "options": cand.options, "storage_bytes": m.storage_bytes(8),
+                "log_rmse": e["log_rmse"], "rel_rms": e["rel_rms"], "rel_rms_trim": e["rel_rms_trim"],
+                "time_s": time.perf_counter() - t0}
+
+    with progress_bar(progress, len(cands), "choosing a model (held-out)") as bar, \
+            ThreadPoolExecutor(THREADS) as pool:
+        rows = []
+        for row in pool.map(one, cands):  # in candidate order: the same choice on any thread count
+            rows.append(row)
+            bar.update(1)
+    win = min(range(len(rows)), key=lambda i: rows[i]["log_rmse"])
+    fac = fit(src, config.replace(**cands[win].options), samples=samples, progress=progress)
+    ranked = sorted(rows, key=lambda r: r["log_rmse"])
+    runner = ranked[1] if len(ranked) > 1 else None
+    why = (f"{rows[win]['label']}: least held-out log RMSE ({rows[win]['log_rmse']:.4g}, 8-bit) of {len(rows)} "
+           f"candidates within "
+           f"{budget} B" + (f"; next: {runner['label']} ({runner['log_rmse']:.4g})" if runner else ""))
+    fac.meta["auto"] = {"budget": budget, "candidates": rows, "selected": rows[win]["label"], "why": why,
+                        "selection": f"{len(train)} fit / {len(held)} held-out samples (seeded, independent of "
+                                     "the validation)"}
+    return fac
+
+
+def candidate_table(auto_meta: dict) -> str:
+    """The candidates of ``meta["auto"]`` as a text table (the CLI prints it)."""
+    rows = auto_meta.get("candidates") or []
+    if not rows:
+        return f"  {auto_meta.get('selected')}: {auto_meta.get('why')}"
+    w = max(len(r["label"]) for r in rows)
+    lines = [f"  {'candidate':{w}s}  {'bytes':>6s}  {'log RMSE':>9s}  {'rel RMS':>8s}  {'time':>6s}"]
+    for r in sorted(rows, key=lambda r: r["log_rmse"]):
+        mark = " <- chosen" if r["label"] == auto_meta["selected"] else ""
+        lines.append(f"  {r['label']:{w}s}  {r['storage_bytes']:6d}  {r['log_rmse']:9.4f}  {r['rel_rms']:8.4f}  "
+                     f"{r['time_s']:5.1f}s{mark}")
+    lines.append(f"  why: {auto_meta['why']}")
+    return "\n".join(lines)

@@ -1,0 +1,78 @@
+"""fit --auto (factor.auto): the budget is respected and counted exactly, the winner is the
+least held-out error, the final model is that candidate refitted, bad budgets are refused."""
+import numpy as np
+import pytest
+
+from brdfactor import open_source
+from brdfactor.cli.main import main
+from brdfactor.errors import InputError
+from brdfactor.factor.auto import DEFAULT_BUDGET, auto_fit, candidates, storage_bytes
+from brdfactor.factor.config import FitConfig
+from brdfactor.factor.fit import fit
+from brdfactor.factor.model import FactoredBRDF
+from brdfactor.factor.system import Problem
+
+
+@pytest.mark.parametrize("isotropic", [True, False])
+@pytest.mark.parametrize("budget", [600, 2000, DEFAULT_BUDGET, 24_000])
+def test_every_candidate_fits_the_budget_and_is_counted_as_the_model_counts(isotropic, budget):
+    """auto's storage count == FactoredBRDF.storage_bytes of a model of that shape (kd nonzero)."""
+    cands = candidates(isotropic, budget)
+    assert cands and all(c.storage_bytes() <= budget for c in cands)
+    polar = [c for c in cands if any("polar" in m for m in c.options["map"])]
+    assert bool(polar) == isotropic  # 1-D factors only for isotropic sources
+    for c in cands:
+        prob = Problem.make(c.options["layout"], c.options["map"], c.options["resolution"])
+        lay = prob.layout
+        model = FactoredBRDF([np.full((h, w, 3), 0.5) for h, w in prob.sizes], np.ones((lay.n_terms, 3)),
+                             lay, prob.maps, kd=0.1 if c.options["kd"] else None, interpolation="log")
+        assert model.storage_bytes(8) == c.storage_bytes()
+
+
+def test_a_fitted_candidate_has_the_shape_auto_counted():
+    c = next(c for c in candidates(True, 2000) if c.options["layout"] == "pqpd+pqpd")
+    m = fit(open_source("ggx:alpha=0.3"), FitConfig(samples=2000, validation=0, **c.options), progress=False)
+    assert [t.shape[:2] for t in m.textures] == [(1, r) for r in c.options["resolution"]]
+    assert m.storage_bytes(8) == c.storage_bytes() - (0 if m.has_kd else 12)
+
+
+def test_the_default_budget_is_the_papers_two_32_maps():
+    assert DEFAULT_BUDGET == 6204
+    assert storage_bytes("pqp", "parabolic", 32) == DEFAULT_BUDGET
+
+
+def test_a_budget_below_the_smallest_model_is_an_error():
+    with pytest.raises(InputError, match="below the smallest representable model"):
+        candidates(True, 100)
+
+
+def test_auto_keeps_the_least_held_out_error_and_refits_it():
+    src = open_source("ggx:alpha=0.25")
+    cfg = FitConfig(samples=4000, validation=2000, seed=2, steps=8)
+    fac = auto_fit(src, cfg, budget=900, select_pairs=4000, progress=False)
+    auto = fac.meta["auto"]
+    rows = auto["candidates"]
+    best = min(rows, key=lambda r: r["log_rmse"])
+    assert auto["selected"] == best["label"] and best["label"] in auto["why"]
+    assert fac.storage_bytes(8) <= 900
+    # the model is exactly that candidate refitted with the final options
+    again = fit(src, cfg.replace(**best["options"]), progress=False)
+    wi = np.array([[0.3, 0.1, 0.948683], [0.0, 0.6, 0.8]])
+    wo = np.array([[-0.2, 0.2, 0.959166], [0.5, 0.0, 0.866025]])
+    np.testing.assert_array_equal(fac.eval(wi, wo), again.eval(wi, wo))
+    # an isotropic glossy model: the polar / sum candidates beat the 2-D products of 2001
+    assert any("polar" in m for m in best["options"]["map"])
+
+
+def test_cli_auto(tmp_path, capsys):
+    out = tmp_path / "a.bfac"
+    assert main(["fit", "ggx:alpha=0.3", "-o", str(out), "--auto", "--budget", "700", "--samples", "3000",
+                 "--validation", "1000", "--steps", "5", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "fit --auto within 700 B" in text and "<- chosen" in text and "why:" in text and out.exists()
+    for bad, msg in ((["--auto", "--layout", "hd"], "--auto chooses"), (["--budget", "900"], "add --auto"),
+                     (["--auto", "--budget", "-5"], "--budget must be > 0"),
+                     (["--auto", "--budget", "10"], "below the smallest")):
+        assert main(["fit", "ggx:alpha=0.3", "-o", str(tmp_path / "b.bfac"), "--no-progress", *bad]) == 2
+        assert msg in capsys.readouterr().err
+        assert not (tmp_path / "b.bfac").exists()

@@ -1,0 +1,29 @@
+"""Image-based lighting: a CPU Monte Carlo reference of the lighting integral.
+
+.. math:: L(x, \\omega_o) = \\int_\\Omega f(\\omega_i, \\omega_o)\\, L_{env}(\\omega_i)\\,
+          \\max(n\\cdot\\omega_i, 0)\\, d\\omega_i
+
+on a G-buffer, for any :class:`~brdfactor.base.source.BRDFSource`.
+
+* :mod:`.distributions`: piecewise-constant 1-D and 2-D distributions (Pharr et al.).
+* :mod:`.sampling`: cosine-weighted hemisphere and environment-map samplers.
+* :mod:`.halfvector`, :mod:`.factored`: sampling a factored BRDF from its half-vector
+  textures (Lawrence, Rusinkiewicz & Ramamoorthi 2004).
+* :mod:`.mis`: the balance and power heuristics (Veach 1997), the BRDF technique.
+* :mod:`.estimators`, :mod:`.result`, :mod:`.montecarlo`: the estimators, the result
+  with its standard errors and noise levels, :func:`integrate_gbuffer` and
+  :func:`integrate_until`.
+"""
+from __future__ import annotations
+
+from .distributions import Piecewise1D, Piecewise2D
+from .factored import FactoredSampler
+from .halfvector import PolarDensity, TexelDensity
+from .mis import brdf_sampler, mis_weight
+from .montecarlo import SAMPLERS, integrate_gbuffer, integrate_until
+from .result import IBLResult
+from .sampling import CosineHemisphere, EnvironmentSampler
+
+__all__ = ["Piecewise1D", "Piecewise2D", "CosineHemisphere", "EnvironmentSampler", "FactoredSampler",
+           "TexelDensity", "PolarDensity", "brdf_sampler", "mis_weight", "SAMPLERS", "integrate_gbuffer",
+           "integrate_until", "IBLResult"]
