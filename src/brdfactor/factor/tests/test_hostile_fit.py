@@ -37,6 +37,16 @@ BAD_NUMBERS = {
     "lam text": (["--lam", "big"], "--lam"),
     "max memory text": (["--max-memory", "lots"], "--max-memory"),
     "max memory tiny": (["--max-memory", "1K"], "more than the limit"),
+    "steps 0": (["--kd", "--steps", "0"], "steps"),
+    "steps text": (["--steps", "many"], "integer"),
+    "budget text": (["--auto", "--budget", "6K"], "--budget must be a number"),
+    "budget 0": (["--auto", "--budget", "0"], "--budget must be > 0"),
+    "budget below the smallest model": (["--auto", "--budget", "50"], "smallest representable"),
+    "budget without auto": (["--budget", "6204"], "add --auto"),
+    "auto with a layout": (["--auto", "--layout", "hd"], "--auto chooses"),
+    "auto with kd": (["--auto", "--kd"], "--auto chooses"),
+    "refine with a sum": (["--layout", "pqp+pqp", "--interpolation", "linear", "--refine", "2"], "refine"),
+    "polar on an anisotropic source": (["--map", "polar"], "anisotropic"),
 }
 
 #: (options, a word of the message): registry names that do not exist
@@ -49,6 +59,9 @@ BAD_NAMES = {
     "weights": (["--weights", "area"], "valid choices: cosine"),
     "invalid": (["--invalid", "drop"], "valid choices: floor, mask"),
     "interpolation": (["--interpolation", "cubic"], "valid choices: linear, log"),
+    "layout in a sum": (["--layout", "pqp+pqx"], "valid choices: hd, pp, pqp"),
+    "layout sum of four": (["--layout", "pp+pp+pp+pp"], "at most 3 terms"),
+    "layout sum with an empty term": (["--layout", "pqp+"], "valid choices"),
 }
 
 #: sources that cannot be fitted
@@ -89,7 +102,8 @@ def _check_refused(rc, err, word, out):
 def test_bad_numbers(case, tmp_path, capsys):
     opts, word = BAD_NUMBERS[case]
     out = tmp_path / "f.bfac"
-    rc, err = _run(["fit", "lambert", "-o", str(out), "--no-progress", "--samples", "500", *opts], capsys)
+    source = "ggx-aniso" if "anisotropic" in case else "lambert"
+    rc, err = _run(["fit", source, "-o", str(out), "--no-progress", "--samples", "500", *opts], capsys)
     _check_refused(rc, err, word, out)
 
 
