@@ -25,7 +25,7 @@ from .registry import FILE_FORMATS, MODELS, PRESETS, make_model, open_source  # 
 #: the heavy parts of the API (the fit and its solvers, scipy), loaded on first use
 #: (PEP 562) so that ``import brdfactor`` and every CLI command start fast
 _LAZY = {
-    "fit": "brdfactor.api", "load_factored": "brdfactor.api", "FitConfig": "brdfactor.factor.config",
+    "fit": "brdfactor.api", "fit_auto": "brdfactor.api", "load_factored": "brdfactor.api", "FitConfig": "brdfactor.factor.config",
     "FactoredBRDF": "brdfactor.factor.model", "write_merl": "brdfactor.formats.merl2003",
     "write_samples_npz": "brdfactor.formats.scattered",
 }
@@ -45,4 +45,4 @@ def __dir__():
 
 __all__ = ["AnalyticModel", "BRDFSource", "SampleSet", "BRDFactorError", "FileFormatError",
            "InputError", "SpecError", "open_source", "FILE_FORMATS", "MODELS", "PRESETS", "make_model",
-           "fit", "FitConfig", "FactoredBRDF", "load_factored", "write_merl", "write_samples_npz", "__version__"]
+           "fit", "fit_auto", "FitConfig", "FactoredBRDF", "load_factored", "write_merl", "write_samples_npz", "__version__"]

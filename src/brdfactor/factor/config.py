@@ -64,6 +64,21 @@ def parse_resolution(text: str):
     return vals[0] if len(vals) == 1 else vals
 
 
+def parse_maps(text: str):
+    """``"parabolic"`` -> "parabolic"; ``"polar,polar_sqrt,polar"`` -> one map per texture. A
+    ``key=value`` item continues the map spec before it (``"parabolic:shrink=1,polar"``)."""
+    items = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if items and "=" in part and ":" not in part:
+            items[-1] += "," + part
+        elif part:
+            items.append(part)
+    if not items:
+        raise InputError(f"--map needs a map name, got {text!r}")
+    return items[0] if len(items) == 1 else items
+
+
 def parse_lam(text: str):
     """``"0.1"`` -> 0.1, ``"auto"`` -> "auto"."""
     if text == "auto":
@@ -161,7 +176,8 @@ class FitConfig:
         "factor layout, or a sum of up to 3 of them such as pqpd+pqpd", metavar="LAYOUT[+LAYOUT...]",
         choices=lambda: LAYOUTS.choices))
     map: str | HemisphereMap | tuple = field(default="parabolic", metadata=_opt(
-        "hemisphere map, NAME or NAME:shrink=S", metavar="MAP", choices=lambda: MAPS.choices))
+        "hemisphere map, NAME or NAME:shrink=S, or one per texture separated by commas", metavar="MAP[,MAP2...]",
+        choices=lambda: MAPS.choices, parse=parse_maps))
     resolution: int | tuple | list = field(default=32, metadata=_opt(
         "texture size (square), or one per texture separated by commas", metavar="R[,R2...]",
         parse=parse_resolution))

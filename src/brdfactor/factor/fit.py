@@ -180,11 +180,11 @@ def solve_terms(problem, data: FitData, config: FitConfig, lam: float, progress:
     f = np.exp(data.samples.b)
     kd0 = np.array([KD_START * np.quantile(f[data.samples.c[:, ch] > 0, ch], 0.02) for ch in range(3)]) \
         if config.kd else np.zeros(3)
+    X0 = initial_terms(terms, data.samples, linear, kd0 if config.kd else None)
     with progress_bar(progress, 3, f"fitting {'kd + ' if config.kd else ''}{problem.layout.n_terms} term(s) "
-                                   "(Levenberg-Marquardt)") as bar:
-        X0 = initial_terms(terms, data.samples, linear, kd0 if config.kd else None)
-        res = fit_sum(terms, data.samples, regs, X0, kd0, steps=config.steps, use_kd=config.kd, seed=config.seed)
-        bar.update(3)
+                                   "(Levenberg-Marquardt, per channel)") as bar:
+        res = fit_sum(terms, data.samples, regs, X0, kd0, steps=config.steps, use_kd=config.kd, seed=config.seed,
+                      progress=bar)
     X, kd = res.X, res.kd
     fallback = False
     if len(terms) == 1:  # kd + one product: the product alone (kd = 0) is a feasible point

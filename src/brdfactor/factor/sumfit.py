@@ -196,7 +196,7 @@ def _lm_channel(tp, x0, kd0, b, c, regs, steps, use_kd):
 
 
 def fit_sum(problems, samples, regs, X0, kd0, *, steps: int = 25, use_kd: bool = True,
-            seed: int = 0) -> SumFitResult:
+            seed: int = 0, progress=None) -> SumFitResult:
     r"""Levenberg–Marquardt refinement of :math:`k_d + \sum_k P_k` (module docstring).
 
     Parameters
@@ -215,6 +215,8 @@ def fit_sum(problems, samples, regs, X0, kd0, *, steps: int = 25, use_kd: bool =
         Most accepted steps per channel.
     seed : int
         Seeds the row subset (:data:`LM_ROWS`).
+    progress : tqdm-like or None
+        Updated by 1 after each channel.
 
     Returns
     -------
@@ -237,6 +239,8 @@ def fit_sum(problems, samples, regs, X0, kd0, *, steps: int = 25, use_kd: bool =
         kd[ch] = kdk
         hist.append(h)
         acc.append(a)
+        if progress is not None:
+            progress.update(1)
     return SumFitResult(X, kd, hist, acc, len(rows), time.perf_counter() - t0)
 
 

@@ -92,6 +92,24 @@ def test_gpu_matches_cpu_shading_of_its_gbuffer(renderer, scene, layout, map_nam
     assert psnr(res.image / 255.0, cpu, gb.mask) >= TOL["gpu_cpu_psnr"]
 
 
+@pytest.mark.parametrize("texture_format", ["log8", "unorm8"])
+def test_gpu_renders_kd_plus_a_sum_of_products_as_the_cpu_shades_it(renderer, scene, texture_format):
+    """kd + α1·(polar product) + α2·(2-D hd product): the scene shader, through the material
+    uniform (α per term, kd, log8 constants per term), against the CPU shading."""
+    mesh, cam, gb = scene
+    maps = ["polar", "polar_sqrt", "polar", "concentric", "parabolic"]
+    fac = FactoredBRDF([map_texture(m, 10 + 4 * k, 40 + k) for k, m in enumerate(maps)],
+                       [[1.5, 1.0, 0.8], [0.6, 0.9, 1.2]], "pqpd+hd", maps, kd=[0.05, 0.02, 0.08],
+                       interpolation="log" if texture_format == "log8" else "linear")
+    lights = some_lights(3)
+    res = renderer.render(mesh, fac, cam, lights, texture_format=texture_format)
+    cpu, _ = cpu_shade(gb, lambda l, v: fac.eval(l, v, quantize=texture_format), cam, lights)
+    assert psnr(res.image / 255.0, cpu, gb.mask) >= TOL["gpu_cpu_psnr"]
+    no_kd = FactoredBRDF(fac.textures, fac.alphas, fac.layout, fac.maps, interpolation=fac.interpolation)
+    cpu0, _ = cpu_shade(gb, lambda l, v: no_kd.eval(l, v, quantize=texture_format), cam, lights)
+    assert psnr(res.image / 255.0, cpu0, gb.mask) < TOL["gpu_cpu_psnr"] - 5  # kd is really there
+
+
 def test_the_comparison_detects_a_transposed_texture(renderer, scene):
     """Negative control: the same test with s and t swapped on the CPU side fails."""
     mesh, cam, gb = scene
