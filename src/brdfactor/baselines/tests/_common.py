@@ -7,7 +7,7 @@ import numpy as np
 from brdfactor.base.source import BRDFSource
 from brdfactor.baselines.matrix import fill_outside, texel_grid
 from brdfactor.baselines.separable import SeparableBRDF
-from brdfactor.directions import half_vector
+from brdfactor.directions import half_vector, sample_pairs
 
 
 class GlossyTest(BRDFSource):
@@ -84,3 +84,15 @@ def planted_observable(param="halfdiff", res=12, map_="parabolic", seed=0):
         kn[grid.index[known]] = True
         texs.append(fill_outside(tex, kn.reshape(res, res)))
     return SeparableBRDF(texs[0], texs[1], param, map_, name=f"planted-{param}")
+
+
+def log_errors_vs_constant(model, src, n: int = 4000, seed: int = 9):
+    """``(log RMSE of model, log RMSE of the best constant in log space)`` on *n* fresh pairs of *src*."""
+    wi, wo = sample_pairs(n, "uniform", np.random.default_rng(seed))
+    f = src.eval(wi, wo)
+    ok = np.isfinite(f) & (f > 0)
+    logf = np.log(np.where(ok, f, 1.0))
+    const = np.array([logf[ok[:, c], c].mean() for c in range(3)])
+    e_const = np.sqrt(np.mean(((logf - const) ** 2)[ok]))
+    e_fit = np.sqrt(np.mean(((np.log(np.maximum(model.eval(wi, wo), 1e-300)) - logf) ** 2)[ok]))
+    return e_fit, e_const

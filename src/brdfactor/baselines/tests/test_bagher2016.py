@@ -15,6 +15,8 @@ from brdfactor.evaluation import get_method
 from brdfactor.evaluation.evaluate import fit_and_evaluate
 from brdfactor.testing import TOL, shared_path
 
+from ._common import log_errors_vs_constant
+
 #: planted recovery (exact data, default smoothness): relative RMS of the fitted model at fresh
 #: pairs, relative error of kd, ks and of the table entries that the fit samples observe
 #: (measured: 4.8e-6; 2.0e-4 (ks); 2.0e-4 (D), 3e-5 (F), 5e-5 (G) — the smoothness penalty's bias)
@@ -181,13 +183,7 @@ def test_bad_options():
 def test_neural_brdf_beats_a_constant():
     src = open_source(str(shared_path("merl-nbrdf", "gold-paint.h5")))
     model = fit_bagher2016(src, samples=20_000, seed=0)
-    wi, wo = sample_pairs(4000, "uniform", np.random.default_rng(9))
-    f = src.eval(wi, wo)
-    ok = np.isfinite(f) & (f > 0)
-    logf = np.log(np.where(ok, f, 1.0))
-    const = np.array([logf[ok[:, c], c].mean() for c in range(3)])  # the best constant in log space
-    e_const = np.sqrt(np.mean(((logf - const) ** 2)[ok]))
-    e_fit = np.sqrt(np.mean(((np.log(np.maximum(model.eval(wi, wo), 1e-300)) - logf) ** 2)[ok]))
+    e_fit, e_const = log_errors_vs_constant(model, src)
     assert e_fit < TOL["beat_constant"] * e_const, (e_fit, e_const)
 
 

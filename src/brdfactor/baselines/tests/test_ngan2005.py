@@ -13,6 +13,8 @@ from brdfactor.evaluation import get_method
 from brdfactor.evaluation.evaluate import fit_and_evaluate
 from brdfactor.testing import TOL, shared_path
 
+from ._common import log_errors_vs_constant
+
 ISO = "ggx:alpha=0.15,f0=0.2/0.4/0.8,ks=0.6/0.5/0.4,kd=0.3/0.2/0.1"
 ANISO = "ggx-aniso:alpha_x=0.08,alpha_y=0.3,f0=0.3/0.5/0.7,ks=0.5,kd=0.2/0.3/0.1"
 
@@ -78,13 +80,7 @@ def test_two_lobes_never_worse_than_one():
 def test_neural_brdf_beats_a_constant():
     src = open_source(str(shared_path("merl-nbrdf", "gold-paint.h5")))
     model = fit_ngan2005(src, lobes=1, samples=4000, seed=0)
-    wi, wo = sample_pairs(4000, "uniform", np.random.default_rng(9))
-    f = src.eval(wi, wo)
-    ok = np.isfinite(f) & (f > 0)
-    logf = np.log(np.where(ok, f, 1.0))
-    const = np.array([logf[ok[:, c], c].mean() for c in range(3)])  # the best constant in log space
-    e_const = np.sqrt(np.mean(((logf - const) ** 2)[ok]))
-    e_fit = np.sqrt(np.mean(((np.log(np.maximum(model.eval(wi, wo), 1e-300)) - logf) ** 2)[ok]))
+    e_fit, e_const = log_errors_vs_constant(model, src)
     assert e_fit < TOL["beat_constant"] * e_const, (e_fit, e_const)
 
 

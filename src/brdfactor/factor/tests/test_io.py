@@ -239,7 +239,7 @@ def test_info_cli_on_factor_file(tmp_path):
 
 
 def test_a_sum_with_kd_round_trips_as_version_2_and_a_product_stays_version_1(tmp_path):
-    from brdfactor.factor.bfac import MAGIC, PREFIX, VERSION, VERSION_SUM
+    from brdfactor.factor.bfac import PREFIX, VERSION, VERSION_SUM
 
     from .test_model import _planted_sum
 

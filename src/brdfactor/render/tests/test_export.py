@@ -13,7 +13,7 @@ from brdfactor.factor import LAYOUTS, MAPS, FactoredBRDF
 from brdfactor.factor.texture import quantize_unorm8
 from brdfactor.testing import TOL
 
-from .scenes import gpu_or_skip, map_texture, smooth_texture
+from .scenes import gpu_or_skip, map_texture
 from .test_gpu_shader import product_bound
 
 GLSLANG = shutil.which("glslangValidator") or "/usr/bin/glslangValidator"
