@@ -15,16 +15,19 @@ Quick start::
 from __future__ import annotations
 
 import importlib
+import importlib.util
 
 from ._version import __version__  # noqa: E402
 
-from .base import AnalyticModel, BRDFSource, SampleSet  # noqa: E402
 from .errors import BRDFactorError, FileFormatError, InputError, SpecError  # noqa: E402
-from .registry import FILE_FORMATS, MODELS, PRESETS, make_model, open_source  # noqa: E402
 
-#: the heavy parts of the API (the fit and its solvers, scipy), loaded on first use
-#: (PEP 562) so that ``import brdfactor`` and every CLI command start fast
+#: the rest of the API, loaded on first use (PEP 562): ``import brdfactor`` (and so every
+#: ``brdfactor`` command, whose modules live in this package) imports neither numpy nor
+#: scipy nor the fit; ``brdfactor --help`` starts in a few hundredths of a second
 _LAZY = {
+    "AnalyticModel": "brdfactor.base", "BRDFSource": "brdfactor.base", "SampleSet": "brdfactor.base",
+    "FILE_FORMATS": "brdfactor.registry", "MODELS": "brdfactor.registry", "PRESETS": "brdfactor.registry",
+    "make_model": "brdfactor.registry", "open_source": "brdfactor.registry",
     "fit": "brdfactor.api", "fit_auto": "brdfactor.api", "load_factored": "brdfactor.api", "FitConfig": "brdfactor.factor.config",
     "FactoredBRDF": "brdfactor.factor.model", "write_merl": "brdfactor.formats.merl2003",
     "write_samples_npz": "brdfactor.formats.scattered",
@@ -36,6 +39,8 @@ def __getattr__(name):
         value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value
         return value
+    if not name.startswith("__") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f"{__name__}.{name}")  # a submodule: brdfactor.registry, ...
     raise AttributeError(f"module 'brdfactor' has no attribute {name!r}")
 
 

@@ -1,11 +1,19 @@
 """Progress bars: one helper for every long step (tqdm, or nothing when off).
 
+tqdm is imported with the first bar drawn, not with this module: ``import tqdm.auto``
+takes 0.1-0.2 s (importlib.metadata for its version, asyncio), which every command would
+pay at start-up, and most draw no bar (``eval``, ``info``, a fit without a terminal).
+
 >>> with progress_bar(False, total=10, desc="fitting") as bar:
 ...     bar.update(10)
 """
 from __future__ import annotations
 
-from tqdm.auto import tqdm
+
+def _tqdm():
+    """tqdm's bar class (the notebook one in Jupyter), imported on first use."""
+    from tqdm.auto import tqdm
+    return tqdm
 
 
 class _NoBar:
@@ -43,11 +51,11 @@ def progress_bar(enabled, total=None, desc: str = "", unit: str = "", leave: boo
     """
     if not enabled:
         return NO_BAR
-    return tqdm(total=total, desc=desc, unit=unit, leave=leave, dynamic_ncols=True)
+    return _tqdm()(total=total, desc=desc, unit=unit, leave=leave, dynamic_ncols=True)
 
 
 def progress_iter(iterable, enabled, desc: str = "", unit: str = "", total=None, leave: bool = False):
     """*iterable* wrapped in a tqdm bar when *enabled*, else unchanged."""
     if not enabled:
         return iterable
-    return tqdm(iterable, desc=desc, unit=unit, total=total, leave=leave, dynamic_ncols=True)
+    return _tqdm()(iterable, desc=desc, unit=unit, total=total, leave=leave, dynamic_ncols=True)

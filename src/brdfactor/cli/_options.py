@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .._io import check_output_path
 from ..errors import SpecError
+from ._parser import one_line_errors  # noqa: F401  (here too, for the subcommands)
 
 #: the most pixels of an image (4096x4096): bounds the memory (GPU targets, G-buffers,
 #: CPU shading) to a few GB and the CPU reference's time to about a minute
@@ -96,13 +97,3 @@ def check_writable_folder(path, option: str = "-o") -> Path:
     except OSError as exc:
         raise SpecError(f"{option} {text[:80]!r}: not a usable path ({exc.strerror or exc})") from None
     return p
-
-
-def one_line_errors(parser):
-    """Make *parser* report a usage error in one line (``PROG: error: MSG (see PROG
-    --help)``, exit 2) instead of the usage block. -> *parser*."""
-    def error(message):
-        parser.exit(2, f"{parser.prog}: error: {message} (see {parser.prog} --help)\n")
-
-    parser.error = error
-    return parser

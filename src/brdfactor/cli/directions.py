@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from .._io import check_output_path, savez_atomic
-from ..directions import merl_grid, sample_pairs
-from ..errors import InputError
+from ._parser import runs
 
 #: most pairs drawn in one command (~1 GB of float64 directions and values)
 MAX_PAIRS = 20_000_000
@@ -35,7 +33,7 @@ def register(sub):
     add_pair_options(p)
     p.add_argument("--compress", action="store_true",
                    help="compress the .npz (smaller, several times slower to write; default off)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=runs("brdfactor.cli._commands.directions:run"))
 
 
 def add_pair_options(p) -> None:
@@ -44,35 +42,3 @@ def add_pair_options(p) -> None:
                    help="distribution of each direction: uniform in solid angle (default), "
                         "cosine-weighted, or stratified")
     p.add_argument("--seed", default="0", metavar="S", help="random seed, an integer >= 0 (default 0)")
-
-
-def _int(text, option: str, lo: int, hi: int) -> int:
-    try:
-        value = int(str(text).strip().replace("_", ""))
-    except ValueError:
-        raise InputError(f"{option} {text!r}: not an integer") from None
-    if not lo <= value <= hi:
-        raise InputError(f"{option} {value}: must be within {lo:,}..{hi:,}")
-    return value
-
-
-def draw_pairs(count, method: str = "uniform", seed="0", option: str = "N"):
-    """``(wi, wo, label)`` for the CLI's ``N`` (or ``"merl"``), ``--method`` and ``--seed``,
-    validated (clean :class:`~brdfactor.errors.InputError` on a bad value)."""
-    if str(count).strip().lower() in ("merl", "merl-grid"):
-        wi, wo = merl_grid()[:2]
-        return wi, wo, "the MERL grid's bin centres"
-    n = _int(count, option, 1, MAX_PAIRS)
-    if method not in METHODS:
-        raise InputError(f"--method {method!r}: valid choices: {', '.join(METHODS)}")
-    s = _int(seed, "--seed", 0, 2**63 - 1)
-    wi, wo = sample_pairs(n, method=method, seed=s)
-    return wi, wo, f"{method} pairs, seed {s}"
-
-
-def run(args) -> int:
-    check_output_path(args.out)
-    wi, wo, label = draw_pairs(args.count, args.method, args.seed)
-    savez_atomic(args.out, compress=args.compress, wi=wi, wo=wo)
-    print(f"{args.out}: {len(wi):,} direction pairs ({label})")
-    return 0

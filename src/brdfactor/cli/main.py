@@ -1,9 +1,14 @@
 """Entry point of the ``brdfactor`` command.
 
 Subcommands are discovered from the modules of :mod:`brdfactor.cli`; each defines
-``register(subparsers)``. User errors (:class:`~brdfactor.errors.BRDFactorError`,
-``OSError`` such as a missing file or a full disk, ``MemoryError``) print one line and
-exit with status 2; there is never a traceback for them.
+``register(subparsers)``. A command imports its own module only (``brdfactor eval ...``
+never loads the fit or the renderer), and the overview (``brdfactor``, ``brdfactor
+--help``) imports none: it lists :data:`COMMANDS`, so that it starts in a few hundredths
+of a second (the modules import numpy, most of them scipy, the fit or the renderer).
+
+User errors (:class:`~brdfactor.errors.BRDFactorError`, ``OSError`` such as a missing
+file or a full disk, ``MemoryError``) print one line and exit with status 2; there is
+never a traceback for them.
 """
 from __future__ import annotations
 
@@ -15,7 +20,26 @@ import sys
 
 from .._version import __version__
 from ..errors import BRDFactorError
-from ._options import one_line_errors
+from ._parser import one_line_errors
+
+#: the subcommands (the module ``brdfactor.cli.NAME`` of each) and their one-line help in
+#: the overview (``brdfactor --help``), which imports none of them; each module's
+#: ``register`` gives its parser the same help text (src/brdfactor/cli/tests/test_startup.py
+#: checks that this table and the modules agree: a new subcommand is added to both)
+COMMANDS = {
+    "batch": "evaluate methods at equal storage over whole databases (parallel, resumable)",
+    "bench": "run a benchmark and write its figures as JSON",
+    "demo": "fit the default material, render it, write out/demo/",
+    "directions": "write direction pairs (random or the MERL grid) to an .npz",
+    "eval": "evaluate a source (or factor file) at given or drawn directions",
+    "export": "export a factor file as a WGSL or GLSL shader with its textures",
+    "fit": "factor a BRDF into positive texture maps (McCool, Ang & Ahmad 2001)",
+    "info": "describe a source or factor file",
+    "render": "render a factor file or any BRDF source on a mesh (PNG)",
+    "report": "fit, compare and write an HTML results report",
+    "sources": "list file formats, analytic models and presets",
+    "view": "interactive real-time viewer of factor files (and other sources)",
+}
 
 
 def commands() -> list:
@@ -25,15 +49,20 @@ def commands() -> list:
             if info.name != "main" and not info.name.startswith("_") and info.name != "tests"]
 
 
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    """The ``brdfactor`` parser with every subcommand, or with *only* one of them (a
-    command's run needs only its own module: the others are not even imported)."""
+def _root_parser():
+    """The ``brdfactor`` parser without its subcommands, and the subparsers action."""
     parser = one_line_errors(argparse.ArgumentParser(
         prog="brdfactor",
         description="Homomorphic factorization of BRDFs into small positive texture maps "
                     "(McCool, Ang & Ahmad 2001), with real-time rendering and evaluation."))
     parser.add_argument("--version", action="version", version=f"brdfactor {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    return parser, parser.add_subparsers(dest="command", metavar="COMMAND")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``brdfactor`` parser with every subcommand, or with *only* one of them (a
+    command's run needs only its own module: the others are not even imported)."""
+    parser, sub = _root_parser()
     for name in ([only] if only else commands()):
         mod = importlib.import_module(f"brdfactor.cli.{name}")
         if hasattr(mod, "register"):
@@ -43,15 +72,26 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def overview_parser() -> argparse.ArgumentParser:
+    """The parser of ``brdfactor`` without a command (its ``--help``, ``--version``, a
+    usage error): every subcommand listed with its :data:`COMMANDS` help, none imported.
+    Its help is :func:`build_parser`'s, in a fraction of the time."""
+    parser, sub = _root_parser()
+    for name, text in COMMANDS.items():
+        one_line_errors(sub.add_parser(name, help=text))
+    return parser
+
+
 def _command(argv) -> str | None:
-    """The subcommand named in *argv*, when it is one (else None: build the whole parser)."""
+    """The subcommand named in *argv*, when it is one (else None: the overview parser)."""
     words = [a for a in argv if not a.startswith("-")]
-    return words[0] if words and words[0] in commands() else None
+    return words[0] if words and words[0] in COMMANDS else None
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(_command(argv))
+    command = _command(argv)
+    parser = build_parser(command) if command else overview_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

@@ -30,10 +30,9 @@ with :math:`k_d + k_s \le 1` (checked) the directional albedo is at most 1.
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import erfc
 
 from ..base.model import AnalyticModel, Param
-from ._common import check_sum_le_one, half_vector, schlick
+from ._common import check_sum_le_one, erfc, half_vector, schlick
 
 _F0 = Param("f0", (0.95, 0.64, 0.54), 0.0, 1.0, "Schlick reflectance at normal incidence (copper)")
 _KS = Param("ks", (1.0, 1.0, 1.0), 0.0, 1.0, "specular weight (kd+ks <= 1)")

@@ -20,6 +20,10 @@ MAX_PUBLIC_PARAMS = 10
 #: so that `import brdfactor` and the CLI work without them
 LAZY_OK = {"wgpu", "trimesh", "matplotlib", "h5py", "dask", "distributed", "flip_evaluator", "glfw",
            "rendercanvas", "mitsuba", "drjit", "pytest", "PIL", "imageio", "OpenEXR"}
+#: required dependencies that are slow to import and used by few runs, also imported where
+#: used (the start-up issue: each is paid by every command otherwise). tqdm: ``import
+#: tqdm.auto`` takes 0.1-0.2 s (importlib.metadata, asyncio) and only a long step draws a bar
+LAZY_SLOW = {"tqdm"}
 
 
 def _modules():
@@ -94,7 +98,7 @@ def test_imports_inside_functions_are_only_the_optional_extras():
     inner = []
     for module, path, tree in MODULES:
         for target, line in _imports(module, path, tree, inner=True):
-            if target.split(".")[0] not in LAZY_OK:
+            if target.split(".")[0] not in LAZY_OK | LAZY_SLOW:
                 inner.append(f"{path.relative_to(ROOT.parent)}:{line} {target}")
     inner = sorted(set(inner))
     assert not inner, f"{len(inner)} imports inside functions:\n" + "\n".join(inner)

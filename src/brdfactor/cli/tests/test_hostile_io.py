@@ -243,9 +243,15 @@ def test_dev_null_is_written_through_not_replaced(work, capsys):
 def test_fifo_with_a_reader_gets_the_whole_file(work):
     fifo = work / "in" / "f.npz"
     os.mkfifo(fifo)
-    reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE)
-    assert main(["directions", "7", "-o", str(fifo)]) == 0
-    data = reader.communicate(timeout=30)[0]
+    # the reader's end is open before the command writes (a `cat` started beside it may
+    # not have opened it yet: the write then fails, rightly, as "no process is reading");
+    # 7 pairs (< 1 KB) fit in the pipe's buffer, read after the command
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        assert main(["directions", "7", "-o", str(fifo)]) == 0
+        data = os.read(reader, 1 << 20)
+    finally:
+        os.close(reader)
     (work / "copy.npz").write_bytes(data)
     with np.load(work / "copy.npz", allow_pickle=False) as z:
         assert z["wi"].shape == (7, 3)

@@ -1,6 +1,8 @@
 """Known values and the claims of each model's paper."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import quad_vec
@@ -11,6 +13,7 @@ from brdfactor.directions.sampling import sample_pairs
 from brdfactor.directions.spherical import from_spherical, half_vector
 from brdfactor.errors import InputError
 from brdfactor.models import cooktorrance1982 as ct
+from brdfactor.models._common import erfc
 from brdfactor.models.blinnphong1977 import normal_albedo
 from brdfactor.testing import TOL
 
@@ -230,3 +233,13 @@ def test_bad_parameters_are_named(spec, words):
         make(spec)
     for w in words:
         assert w in str(exc.value)
+
+
+def test_erfc_matches_the_c_library_to_double_precision():
+    """The numpy erfc of the Beckmann Λ (so that no model imports scipy.special): within
+    1e-15 relative of math.erfc where the value is normal, exact limits, NaN kept."""
+    x = np.concatenate([np.linspace(-7.0, 27.0, 20_001), [0.0, -0.0, 0.46875, -0.46875, 4.0, -4.0, 1e-300]])
+    want = np.array([math.erfc(v) for v in x])
+    np.testing.assert_allclose(erfc(x), want, rtol=2e-15, atol=1e-300)
+    np.testing.assert_array_equal(erfc(np.array([np.inf, -np.inf, 1e300, -1e300])), [0.0, 2.0, 0.0, 2.0])
+    assert np.isnan(erfc(np.nan)) and erfc(np.zeros((2, 3))).shape == (2, 3)
