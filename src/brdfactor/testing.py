@@ -79,6 +79,17 @@ TOL = {
     "envmap_rotation": 1e-9,   # EnvMap.rotated(phi).radiance(w) vs radiance(R(-phi) w) (float64 lookups)
     "envmap_reference": 1e-6,  # shared .hdr maps: our reader's pixel means vs OpenCV 5.1's (rgbe.c), relative
                                # (the pixels were bit-identical when recorded; float64 sums differ in order)
+    # real-time environment lighting (render/ibl/realtime.py, lobes.py, prefilter.py, sh.py, lights.py)
+    "env_exact": 1e-9,         # float64 identities: white stays white through the prefilter, power kept by
+                               # key-light extraction and median cut, env rotation = rotated scene (CPU twin)
+    "env_power": 1e-6,         # key-light extraction: residual + lights vs the map's power (float32 pixels)
+    "env_sh_band2": 1e-4,      # SH9 irradiance of a band <= 2 environment vs EnvMap.irradiance (relative): two
+                               # quadratures of texel-centre samples, both O(1/H^2) (measured 3e-5 at H = 128)
+    "env_furnace_gpu": 2e-3,   # white env on the GPU: radiance vs the albedo (float16 tables and target)
+    "env_albedo": 1e-2,        # the lobe table's directional albedo vs a fine quadrature of the model (relative)
+    "env_realtime_mc_psnr": 35.0,  # dB: real-time vs Monte Carlo of the same factored model (the issue's target)
+    "env_anisotropy_corr": 0.9,  # correlation of the anisotropy signal (image - image with tangents turned 90°)
+                                 # real-time vs exact quadrature (satin, studio: measured 0.94 / 0.97 with 4 taps)
 }
 
 

@@ -21,6 +21,20 @@ and reports the median fps, the ratio factored/Lambertian (target ≥ 0.8 with 4
 lights) and the storage of each representation. The modes alternate frame by frame,
 so that other load on the machine affects them alike. ``--frames`` and ``--size``
 give quick smoke runs.
+
+Under an environment (``--env``, default ``sky``; ``--no-env`` skips it) it also times,
+with no other light than the environment's key lights (:mod:`brdfactor.render.ibl`):
+
+===============  ===========================================================
+env_factored     the factored BRDF, its per-view lobe table and the prefiltered
+                 layers (:mod:`brdfactor.render.ibl.realtime`), the default variant
+env_ggx          a split-sum GGX (:mod:`brdfactor.render.ibl.ggx`): the standard engine path
+env_lambert      Lambertian shading with nine SH coefficients of irradiance
+===============  ===========================================================
+
+(``--env-variants`` adds the other variants: 1 or 4 taps, diffuse from the n = 1 layer or
+SH, and the environment as 64 median-cut lights) and the bytes of every table each uses;
+target ``fps_env_factored >= 0.8 fps_env_ggx``.
 """
 from __future__ import annotations
 
@@ -31,6 +45,8 @@ from ..errors import BRDFactorError, InputError
 from ..factor.model import FactoredBRDF
 from ..registry import open_source
 from ..render.gpu import adapter_summary
+from ..render.ibl.ggx import GGXMaterial
+from ..render.ibl.lights import median_cut
 from ..render.materials import LambertMaterial, tabulate
 from ..render.meshes import get_mesh
 from ..render.renderer import Renderer
@@ -50,6 +66,8 @@ MAX_LIGHTS = 64
 
 PAPER = {"fps_factored": 76.0, "fps_lambert": 123.0, "ratio": 76.0 / 123.0, "gpu": "GeForce 3"}
 TARGET_RATIO = 0.8
+#: fps_env_factored / fps_env_ggx at least this
+TARGET_ENV_RATIO = 0.8
 DEFAULT_MESH = "venus@90000"
 FALLBACK_MESH = "knot@90000"  # when the shared Venus scan is absent
 
@@ -66,6 +84,11 @@ def add_arguments(p):
     p.add_argument("--texture-format", choices=["log8", "unorm8", "float16"], default="log8",
                    help="factor texture format (default log8, the renderer's default)")
     p.add_argument("--no-tabulated", action="store_true", help="skip the tabulated mode (saves tabulating)")
+    p.add_argument("--env", default="sky", metavar="FILE|white|sky|studio",
+                   help="environment of the env_* modes (default sky: its sun is one key light)")
+    p.add_argument("--no-env", action="store_true", help="skip the environment-lit modes")
+    p.add_argument("--env-variants", action="store_true",
+                   help="also time the other environment variants (taps, diffuse, median-cut lights)")
 
 
 def planted_pqp(res: int = 32):
@@ -116,8 +139,46 @@ def run(args) -> dict:
     for key in ("ratio_factored_lambert", "ratio_factored_unorm8_lambert"):
         if key in rows[0]:
             result[key] = {str(row["lights"]): row[key] for row in rows}
+    if not args.no_env:
+        result.update(_time_env(r, mesh, cam, fac, args))
     _print(result, materials)
     return result
+
+
+def _env_modes(r, fac, env: str, variants: bool) -> dict:
+    """The environment-lit modes: name -> (renderer, material, point lights, environment)."""
+    lighting = r.lighting(env)
+    modes = {"env_factored": (r, fac, [], lighting), "env_ggx": (r, GGXMaterial(), [], lighting),
+             "env_lambert": (r, LambertMaterial([0.8, 0.8, 0.8]), [], lighting)}
+    if variants:
+        for taps in (1, 4):
+            for diffuse in ("layer", "sh"):
+                rv = Renderer(texture_format=r.texture_format, device=r.device, env_taps=taps, env_diffuse=diffuse)
+                modes[f"env_factored_taps{taps}_{diffuse}"] = (rv, fac, [], lighting)
+        modes["env_factored_lights64"] = (r, fac, median_cut(env, 64), None)
+    return modes
+
+
+def _time_env(r, mesh, cam, fac, args) -> dict:
+    """fps of the environment-lit modes (alternating frame by frame) and their tables' bytes."""
+    modes = _env_modes(r, fac, args.env, args.env_variants)
+    for rr, mat, lights, env in modes.values():  # warm-up: tables, pipelines, uploads
+        rr.time_frames(mesh, mat, cam, lights, frames=1, warmup=1, env=env)
+    times = {m: [] for m in modes}
+    for _ in range(args.frames):
+        for m, (rr, mat, lights, env) in modes.items():
+            times[m].extend(rr.time_frames(mesh, mat, cam, lights, frames=1, warmup=0, env=env))
+    out = {f"fps_{m}": float(1.0 / np.median(t)) for m, t in times.items()}
+    out.update({f"ms_{m}_median": float(1e3 * np.median(t)) for m, t in times.items()})
+    lighting = r.lighting(args.env)
+    binder = r.env_binder()
+    out["env"] = {"spec": args.env, "name": lighting.name, "key_lights": len(lighting.sources),
+                  "layers": list(lighting.stack.shape[:3]), "factored_variant": list(binder.variant(fac)),
+                  "target_ratio": TARGET_ENV_RATIO}
+    out["env_storage_bytes"] = {m: binder.nbytes(mat, lighting) for m, (_, mat, _, env) in modes.items()
+                                if env is not None and m in ("env_factored", "env_ggx", "env_lambert")}
+    out["ratio_env_factored_ggx"] = out["fps_env_factored"] / out["fps_env_ggx"]
+    return out
 
 
 def _light_counts(args) -> list:
@@ -226,6 +287,15 @@ def _print(res, materials):
     print(f"paper ({p['gpu']}): factored {p['fps_factored']:.0f} fps / Lambertian {p['fps_lambert']:.0f} fps "
           f"= {p['ratio']:.2f}; target here >= {TARGET_RATIO} with 4 lights")
     print("storage: " + ", ".join(f"{m} {_bytes(b)}" for m, b in res["storage_bytes"].items()))
+    if "env" in res:
+        env = res["env"]
+        print(f"environment {env['name']} ({env['key_lights']} key lights; factored variant "
+              f"{'/'.join(map(str, env['factored_variant']))}):")
+        for k in sorted(k for k in res if k.startswith("fps_env_")):
+            print(f"  {k[4:]:>30} {res[k]:8.2f} fps")
+        print(f"  env_factored / env_ggx = {res['ratio_env_factored_ggx']:.2f} (target >= {TARGET_ENV_RATIO})")
+        for m, tables in res["env_storage_bytes"].items():
+            print(f"  {m} tables: " + ", ".join(f"{k} {_bytes(b)}" for k, b in tables.items()))
 
 
 def _bytes(n: int) -> str:

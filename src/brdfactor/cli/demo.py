@@ -14,6 +14,8 @@ G-buffer with the CPU reference, and writes to ``out/demo/``:
 ``exact.png``         the exact BRDF on the same pixels (CPU reference)
 ``difference.png``    the ꟻLIP error map between them
 ``comparison.png``    exact | factored | difference, with the metrics
+``render_env.png``    the factored BRDF lit by the built-in ``sky`` environment in real time
+                      (:mod:`brdfactor.render.ibl.realtime`; the CPU twin without a GPU)
 ``summary.json``      fit errors and times, image metrics
 """
 from __future__ import annotations
@@ -33,6 +35,8 @@ from ..factor.config import FitConfig, cli_options
 from ..factor.io import save
 from ..plot.factors import plot_factor_maps, save_texture_pngs
 from ..render import gpu
+from ..render.ibl.lobefit import fit_view_table
+from ..render.ibl.realtime import prepare_environment, shade_environment
 from ..render.images import heatmap, write_png
 from ..render.meshes import get_mesh
 from ..render.metrics import compare, flip
@@ -79,6 +83,8 @@ DEMO_MESH = "teapot"
 DEMO_LIGHTS = ("dir:-0.9,1.0,0.8:2.6,2.4,2.1", "dir:1.0,0.3,0.9:0.5,0.6,0.75", "dir:0.3,0.8,-1.0:1.4")
 #: framed automatically, seen from azimuth 25, elevation 22 (fov 40)
 DEMO_CAMERA = "auto:25,22"
+#: the environment of render_env.png
+DEMO_ENV = "sky"
 
 
 def _comparison_figure(path, exact, test, diff, metrics, title):
@@ -152,6 +158,7 @@ def run(args) -> int:
     t_exact = time.perf_counter() - t0
     metrics = compare(ex, test, ex_hdr, test_hdr, gb.mask)
     _write_images(out, ex, test, metrics, source.name)
+    env_info = _render_env(renderer, mesh, fac, camera, gb, out / "render_env.png")
     summary = {
         "material": args.material, "layout": fac.layout.name, "resolution": res,
         "mesh": where, "exposure": exposure, "exposure_mode": "auto" if args.exposure == "auto" else "fixed",
@@ -161,6 +168,7 @@ def run(args) -> int:
         "fit_errors": fac.meta.get("errors", {}), "render": where, "size": [w, h],
         "gpu_frame_ms": frame_ms, "render_seconds": t_render, "exact_seconds": t_exact,
         "image_metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float))},
+        "environment": env_info,
         "total_seconds": time.perf_counter() - t_all,
     }
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
@@ -188,6 +196,22 @@ def _render(renderer, mesh, fac, camera, lights, exposure) -> tuple:
         res = renderer.render(mesh, fac, camera, lights, exposure=e, operator="reinhard")
     frame_ms = float(np.median(renderer.time_frames(mesh, fac, camera, lights, frames=10, exposure=e)) * 1e3)
     return res.image / 255.0, res.hdr, renderer.gbuffer(mesh, camera), frame_ms, f"GPU, {mesh.name}", e
+
+
+def _render_env(renderer, mesh, fac, camera, gb, path: Path) -> dict:
+    """``render_env.png``: *fac* under :data:`DEMO_ENV` in real time (GPU), or its CPU twin on the
+    demo's G-buffer without a GPU; exposed automatically. -> what the summary says of it."""
+    t0 = time.perf_counter()
+    if renderer is not None:
+        res = renderer.render(mesh, fac, camera, [], env=DEMO_ENV)
+        hdr, mask, where = res.hdr, res.mask, "GPU"
+    else:
+        hdr = shade_environment(gb, camera, fac, prepare_environment(DEMO_ENV), fit_view_table(fac),
+                                quantize=fac.storage_8bit)
+        mask, where = gb.mask, "CPU twin"
+    e = auto_exposure(hdr, mask)
+    write_png(path, tonemap(hdr, e))
+    return {"env": DEMO_ENV, "render": where, "exposure": e, "seconds": time.perf_counter() - t0}
 
 
 def _write_images(out: Path, ex, test, metrics: dict, title: str):
@@ -228,6 +252,8 @@ def _print_summary(args, source, fac, summary: dict, metrics: dict, out: Path, s
           + (f", {frame_ms:.1f} ms/frame" if frame_ms else ""))
     print(f"  vs exact       PSNR {metrics['psnr_masked']:.2f} dB, ꟻLIP {metrics['flip_masked']:.4f} "
           f"(covered pixels)")
+    env = summary["environment"]
+    print(f"  environment    {env['env']}, {env['render']}, {env['seconds']:.1f} s (render_env.png)")
     print(f"  wrote          {out}/: {stem}.bfac factors.png p.png q.png render.png exact.png "
-          f"difference.png comparison.png summary.json")
+          f"difference.png comparison.png render_env.png summary.json")
     print(f"  total          {summary['total_seconds']:.1f} s")

@@ -7,6 +7,13 @@ no WebGPU adapter (or ``--cpu``), on the exact ray-traced sphere (``--mesh spher
 only). ``--compare-exact SOURCE`` also shades the exact source on the same G-buffer
 and writes ``OUT_exact.png``, ``OUT_diff.png`` (the ꟻLIP error map) and
 ``OUT_metrics.json`` (PSNR, ꟻLIP, HDR errors), also printed.
+
+``--env FILE|white|sky|studio`` lights the scene by an environment (``--env-rotate``,
+``--env-intensity``; point lights only where ``--light`` is given): a factored BRDF in
+real time (:mod:`brdfactor.render.ibl.realtime`; its CPU twin without a GPU), any other
+source — and the exact source of ``--compare-exact`` — by Monte Carlo
+(:mod:`brdfactor.render.ibl`, to ``--mc-noise``). ``-o out.exr`` / ``out.pfm`` / ``out.hdr``
+writes the linear radiance (before exposure and tone mapping) instead of a PNG.
 """
 from __future__ import annotations
 
@@ -26,6 +33,10 @@ from ..errors import InputError, SpecError
 from ..factor.model import FactoredBRDF
 from ..registry import open_source
 from ..render import gpu
+from ..render.envmaps import get_envmap, write_linear_image
+from ..render.ibl.compare import DEFAULT_MAX_SPP, DEFAULT_NOISE, monte_carlo_image
+from ..render.ibl.lobefit import fit_view_table
+from ..render.ibl.realtime import prepare_environment, shade_environment
 from ..render.images import heatmap, write_hdr, write_png
 from ..render.meshes import BUILTIN, get_mesh
 from ..render.metrics import compare, flip
@@ -53,7 +64,7 @@ EXAMPLES = """\
 examples:
   brdfactor render satin.bfac --mesh teapot -o satin.png --compare-exact satin
   brdfactor render ggx:alpha=0.2 --mesh venus --size 800x800 -o ggx.png --exposure 2
-  brdfactor render satin.bfac --mesh sphere:res=128 --camera auto:40,30 --light dir:-1,1,1:3 -o s.png
+  brdfactor render satin.bfac --mesh venus --env sky --env-rotate 90 -o venus.exr --compare-exact satin
 """
 
 DESCRIPTION = """\
@@ -64,7 +75,13 @@ other source is shaded by the CPU reference on a G-buffer from the GPU's G-buffe
 pass; with no WebGPU adapter (or --cpu), on an exactly ray-traced sphere (--mesh
 sphere only). --compare-exact SOURCE also shades SOURCE on the same G-buffer and
 writes OUT_exact.png, OUT_diff.png (the FLIP error map, magma, 0..1) and
-OUT_metrics.json (PSNR, FLIP, HDR PSNR and relative errors), also printed."""
+OUT_metrics.json (PSNR, FLIP, HDR PSNR and relative errors), also printed.
+
+--env lights the scene by an environment (a .hdr/.exr/.pfm file or white, sky,
+studio): a factored BRDF in real time, any other source (and the --compare-exact
+source) by CPU Monte Carlo to --mc-noise. Point lights are added only where --light
+is given. -o OUT.exr, OUT.pfm or OUT.hdr writes the linear radiance (before exposure
+and tone mapping) instead of a PNG."""
 
 DEFAULT_LIGHTS = ("dir:-1,1,0.7:3", "dir:1,0.2,0.8:0.6", "dir:0.4,0.6,-1:1.5")
 DEFAULT_CAMERA = "auto"
@@ -84,7 +101,7 @@ def register(sub):
     p.add_argument("source", metavar="FILE_OR_SOURCE",
                    help="factor file, BRDF file, PATH#MEMBER, or MODEL:param=value,...")
     p.add_argument("-o", "--out", "--output", dest="out", required=True, metavar="OUT.png",
-                   help="output PNG")
+                   help="output PNG, or OUT.exr / OUT.pfm / OUT.hdr for linear HDR radiance")
     p.add_argument("--mesh", default="sphere",
                    help=f"mesh file (.obj/.ply/.glb/...), built-in ({', '.join(BUILTIN.choices)}; "
                         "e.g. sphere:res=128), a shared mesh name (venus, stanford-bunny, ...); "
@@ -109,6 +126,17 @@ def register(sub):
                    help="also write the linear radiance as OUT.pfm (and OUT_exact.pfm)")
     p.add_argument("--cpu", action="store_true",
                    help="no GPU: CPU reference on the ray-traced sphere (--mesh sphere only)")
+    p.add_argument("--env", metavar="FILE|white|sky|studio",
+                   help="light by an environment map (equirectangular .hdr/.exr/.pfm, y up) or a built-in; "
+                        "options may follow after '?' (sky?rotate=90)")
+    p.add_argument("--env-rotate", type=float, default=None, metavar="DEG",
+                   help="turn the environment about the up axis (+y) by DEG degrees")
+    p.add_argument("--env-intensity", type=float, default=None, metavar="X",
+                   help="scale the environment's radiance by X (>= 0)")
+    p.add_argument("--mc-noise", type=float, default=DEFAULT_NOISE, metavar="X",
+                   help=f"Monte Carlo references under --env: relative pixel noise to reach (default {DEFAULT_NOISE})")
+    p.add_argument("--mc-max-spp", type=int, default=DEFAULT_MAX_SPP, metavar="N",
+                   help=f"... and the most samples per pixel (default {DEFAULT_MAX_SPP})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (CPU shading)")
     p.set_defaults(func=run)
 
@@ -245,6 +273,7 @@ class _Job:
     renderer: object
     texture_format: str
     exposure: object  # a number, or "auto"
+    env: object = None  # the EnvMap of --env, or None
 
 
 @dataclass(frozen=True)
@@ -260,14 +289,19 @@ class _Image:
     exposure: float
 
 
+#: the suffixes of -o that make it a linear HDR image
+HDR_SUFFIXES = (".exr", ".pfm", ".hdr")
+
+
 def run(args) -> int:
     job = _job(args)
     t0 = time.perf_counter()
-    img = _render(args, job)
+    img = _render_env(args, job) if job.env is not None else _render(args, job)
     dt = time.perf_counter() - t0
     mesh_name = "exact sphere (ray-traced)" if img.gbuffer is not None and job.renderer is None else job.mesh.name
     n_tri = 0 if job.renderer is None else job.mesh.n_triangles
-    outputs = {job.out: ("png", img.srgb)}
+    hdr_out = job.out.suffix.lower() in HDR_SUFFIXES
+    outputs = {job.out: ("linear", img.hdr) if hdr_out else ("png", img.srgb)}
     if args.hdr:
         outputs[job.out.with_suffix(".pfm")] = ("hdr", img.hdr)
     metrics = None
@@ -290,9 +324,10 @@ def run(args) -> int:
 
 def _job(args) -> _Job:
     """Parse and check the arguments (cheap checks first); open the sources and the mesh."""
-    out = check_output(args.out, "-o")
+    out = check_output(args.out, "-o", suffixes=(".png",) + HDR_SUFFIXES)
     w, h = parse_size(args.size)
-    lights = [parse_light(s) for s in (args.light or DEFAULT_LIGHTS)]
+    env = _environment(args)
+    lights = [parse_light(s) for s in (args.light or (() if env is not None else DEFAULT_LIGHTS))]
     parse_camera(args.camera, w, h)  # the syntax, before the mesh is built
     exposure = parse_exposure(args.exposure)
     source = open_source(args.source)
@@ -301,7 +336,48 @@ def _job(args) -> _Job:
     camera = parse_camera(args.camera, w, h, mesh)
     renderer = _renderer(args)
     tf = args.texture_format or getattr(source, "storage_8bit", "unorm8")
-    return _Job(out, (w, h), lights, camera, source, exact, mesh, renderer, tf, exposure)
+    return _Job(out, (w, h), lights, camera, source, exact, mesh, renderer, tf, exposure, env)
+
+
+def _environment(args):
+    """The EnvMap of ``--env`` (rotated and scaled), or None; checks the Monte Carlo options."""
+    if args.env is None:
+        if args.env_rotate is not None or args.env_intensity is not None:
+            raise SpecError("--env-rotate and --env-intensity need --env")
+        return None
+    if not (0 < args.mc_noise < 1) or not 2 <= args.mc_max_spp <= 1 << 20:
+        raise SpecError("--mc-noise must be within (0, 1) and --mc-max-spp within 2..1048576")
+    for name, x in (("--env-rotate", args.env_rotate), ("--env-intensity", args.env_intensity)):
+        if x is not None and not math.isfinite(x):
+            raise SpecError(f"{name} must be a finite number, got {x}")
+    return get_envmap(args.env, rotate=args.env_rotate, intensity=args.env_intensity)
+
+
+def _render_env(args, job: _Job) -> _Image:
+    """Under ``--env``: a factored BRDF in real time on the GPU (or its CPU twin), any other
+    source by Monte Carlo on the G-buffer; point lights added. Exposed as :func:`_render`."""
+    name = job.env.name or "environment"
+    if isinstance(job.source, FactoredBRDF) and job.renderer is not None:
+        def draw(e):
+            return job.renderer.render(job.mesh, job.source, job.camera, job.lights, exposure=e,
+                                       operator=args.tonemap, texture_format=job.texture_format, env=job.env)
+        res = draw(1.0 if job.exposure == "auto" else job.exposure)
+        e = job.exposure
+        if e == "auto":
+            e = auto_exposure(res.hdr, res.mask, args.tonemap)
+            res = draw(e) if e != 1.0 else res
+        return _Image(res.image, res.hdr, res.mask, f"GPU, environment {name}", None, e)
+    gb, how = _gbuffer(args, job.renderer, job.mesh, job.camera)
+    if isinstance(job.source, FactoredBRDF):
+        hdr = shade_environment(gb, job.camera, job.source, prepare_environment(job.env),
+                                fit_view_table(job.source), lights=job.lights, quantize=job.texture_format)
+        how = f"CPU twin of the real-time shading under {name}, on the {how}"
+    else:
+        hdr, mc = monte_carlo_image(gb, job.camera, job.env, job.source, lights=job.lights, noise=args.mc_noise,
+                                    max_spp=args.mc_max_spp, progress=_progress(args))
+        how = f"CPU Monte Carlo under {name} ({mc.spp} spp, noise {mc.noise:.3f}), on the {how}"
+    e = auto_exposure(hdr, gb.mask, args.tonemap) if job.exposure == "auto" else job.exposure
+    return _Image(tonemap(hdr, e, args.tonemap), hdr, gb.mask, how, gb, e)
 
 
 def _render(args, job: _Job) -> _Image:
@@ -328,8 +404,15 @@ def _compare_exact(args, job: _Job, img: _Image, where: dict, outputs: dict) -> 
     """Shade the exact source on the same G-buffer and compare; add the exact image, the
     ꟻLIP map and the metrics to *outputs*. -> the metrics."""
     gb = img.gbuffer if img.gbuffer is not None else _gbuffer(args, job.renderer, job.mesh, job.camera)[0]
-    ex_hdr, ex_srgb = shade_gbuffer(gb, job.camera, job.lights, job.exact, img.exposure, args.tonemap,
-                                    progress=_progress(args))
+    if job.env is not None:  # the exact source under the environment: Monte Carlo
+        ex_hdr, mc = monte_carlo_image(gb, job.camera, job.env, job.exact, lights=job.lights, noise=args.mc_noise,
+                                       max_spp=args.mc_max_spp, progress=_progress(args))
+        ex_srgb = tonemap(ex_hdr, img.exposure, args.tonemap)
+        where = {**where, "env": job.env.name, "env_rotate": job.env.rotation, "exact_spp": mc.spp,
+                 "exact_noise": mc.noise}
+    else:
+        ex_hdr, ex_srgb = shade_gbuffer(gb, job.camera, job.lights, job.exact, img.exposure, args.tonemap,
+                                        progress=_progress(args))
     test = img.srgb / 255.0 if img.srgb.dtype == np.uint8 else img.srgb
     metrics = compare(ex_srgb, test, ex_hdr, img.hdr, img.mask)
     metrics.update({"source": args.source, "exact": args.compare_exact, **where,
@@ -338,7 +421,10 @@ def _compare_exact(args, job: _Job, img: _Image, where: dict, outputs: dict) -> 
                     "exposure_mode": "auto" if job.exposure == "auto" else "fixed",
                     "tonemap": args.tonemap, "covered_pixels": int(np.count_nonzero(img.mask))})
     stem = job.out.with_suffix("")
-    outputs[Path(f"{stem}_exact.png")] = ("png", ex_srgb)
+    if job.out.suffix.lower() in HDR_SUFFIXES:
+        outputs[Path(f"{stem}_exact{job.out.suffix}")] = ("linear", ex_hdr)
+    else:
+        outputs[Path(f"{stem}_exact.png")] = ("png", ex_srgb)
     outputs[Path(f"{stem}_diff.png")] = ("png", heatmap(flip(ex_srgb, test)[1], vmax=1.0))
     if args.hdr:
         outputs[Path(f"{stem}_exact.pfm")] = ("hdr", ex_hdr)
@@ -373,5 +459,7 @@ def _write_all(outputs: dict):
             write_png(path, data)
         elif kind == "hdr":
             write_hdr(path, data)
+        elif kind == "linear":
+            write_linear_image(path, np.asarray(data, dtype=np.float32))
         else:
             write_text_atomic(path, json.dumps(to_jsonable(data), indent=2) + "\n")

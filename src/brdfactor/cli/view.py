@@ -7,6 +7,8 @@ right drag, shift+drag   move the light (its direction, orbiting the object)
 wheel                zoom
 1..9, n / p          show material 1..9, the next / previous material
 + / -                exposure up / down (by 2^¼)
+e                    next environment of --env (the last step: none, the point lights alone)
+[ / ]                turn the environment about the up axis by -15 / +15 degrees
 t                    toggle the tone map (Reinhard / clamp)
 r                    reset camera, light and exposure
 q, Escape            quit
@@ -22,6 +24,10 @@ The view starts framed on the mesh, under a three-point light rig — the dragga
 key light, a fill light on the other side of the camera and a rim light behind the
 object (both follow the camera as it orbits) — and, with ``--exposure auto`` (the
 default), each material exposed from a small offscreen render of its own.
+
+``--env FILE|white|sky|studio`` (repeatable) lights the view by environments instead
+(:mod:`brdfactor.render.ibl.realtime`; point lights only with ``--lights N``), ``e``
+switching between them; a tabulated source is shown under the point lights alone.
 """
 from __future__ import annotations
 
@@ -40,7 +46,9 @@ from .._optional import require
 from ..errors import BRDFactorError, InputError
 from ..factor.model import FactoredBRDF
 from ..registry import open_source
+from ..render.envmaps import get_envmap
 from ..render.gpu import ensure_runtime_dir, get_device
+from ..render.materials import TabulatedMaterial
 from ..render.materials import tabulate
 from ..render.meshes import BUILTIN, get_mesh
 from ..render.renderer import Renderer
@@ -57,11 +65,15 @@ RIG = ((55.0, 10.0, 0.8), (200.0, 35.0, 1.5))
 KEY_INTENSITY = 3.0
 #: --frames at most (a scripted capture, not a soak test)
 MAX_FRAMES = 100_000
+#: degrees per press of [ or ] (turning the environment)
+ENV_STEP = 15.0
+#: point lights of the rig without and with an environment, unless --lights says
+DEFAULT_LIGHTS, DEFAULT_ENV_LIGHTS = 3, 0
 
 EXAMPLES = """\
 examples:
   brdfactor view satin.bfac                        # drag to orbit, shift+drag the key light
-  brdfactor view satin.bfac ggx:alpha=0.2 --mesh venus --lights 3
+  brdfactor view satin.bfac ggx:alpha=0.2 --mesh venus --env sky --env studio   # e switches
   brdfactor view satin.bfac --mesh teapot --frames 10 -o shot.png --size 640x480
 """
 
@@ -82,9 +94,12 @@ def register(sub):
                    help="initial exposure: a multiplier, or auto (default: each material exposed from a "
                         "small offscreen render, as brdfactor render --exposure auto)")
     p.add_argument("--tonemap", choices=["reinhard", "clamp"], default="reinhard")
-    p.add_argument("--lights", type=int, default=3,
-                   help="number of lights: 3 (default) is the key (draggable), fill and rim rig; "
-                        "1 the key alone, 2 key and fill; more add dim lights around the object")
+    p.add_argument("--lights", type=int, default=None,
+                   help="number of lights: 3 (default without --env) is the key (draggable), fill and rim rig; "
+                        "1 the key alone, 2 key and fill; more add dim lights around the object; "
+                        "0 (default with --env): the environment alone")
+    p.add_argument("--env", action="append", metavar="FILE|white|sky|studio",
+                   help="light by an environment map (.hdr/.exr/.pfm) or a built-in; repeatable, 'e' switches")
     p.add_argument("--frames", type=int, default=0, metavar="N",
                    help=f"draw N frames, then exit (0: run until closed; at most {MAX_FRAMES:,})")
     p.add_argument("-o", "--out", "--screenshot", dest="screenshot", metavar="OUT.png",
@@ -100,8 +115,10 @@ class ViewState:
     """
 
     def __init__(self, n_materials: int, *, exposure: float = 1.0, operator: str = "reinhard",
-                 radius: float = 1.0, center=(0.0, 0.0, 0.0), distance: float | None = None):
+                 radius: float = 1.0, center=(0.0, 0.0, 0.0), distance: float | None = None, n_envs: int = 0):
         self.n_materials = n_materials
+        self.n_envs = int(n_envs)
+        self.env_index, self.env_rotation = 0, 0.0
         self.radius = float(radius)
         self.center = np.asarray(center, dtype=np.float64)
         self.initial_distance = 3.2 * self.radius if distance is None else float(distance)
@@ -172,6 +189,12 @@ class ViewState:
             return True
         if kind == "key_down":
             key = ev.get("key", "")
+            if key == "e" and self.n_envs:
+                self.env_index = (self.env_index + 1) % (self.n_envs + 1)
+                return True
+            if key in ("[", "]") and self.n_envs:
+                self.env_rotation = (self.env_rotation + (ENV_STEP if key == "]" else -ENV_STEP)) % 360.0
+                return True
             if key in tuple("123456789"):
                 k = int(key) - 1
                 if k < self.n_materials:
@@ -274,14 +297,24 @@ def initial_state(mesh, n_materials: int, width: int, height: int, exposure, ope
                      distance=float(np.linalg.norm(cam.eye - cam.target)))
 
 
-def material_exposures(renderer, mesh, materials, state: ViewState, n_lights: int, size=(160, 120)) -> list:
-    """The auto exposure of each material: a small offscreen render of the initial view."""
+def material_exposures(renderer, mesh, materials, state: ViewState, n_lights: int, size=(160, 120),
+                       env=None) -> list:
+    """The auto exposure of each material: a small offscreen render of the initial view
+    (under *env* too, where the material can be lit by one)."""
     cam = state.camera(*size)
     out = []
     for _, mat in materials:
-        res = renderer.render(mesh, mat, cam, state.lights(n_lights), exposure=1.0, operator=state.operator)
+        e = env if env is not None and not isinstance(mat, TabulatedMaterial) else None
+        res = renderer.render(mesh, mat, cam, state.lights(n_lights), exposure=1.0, operator=state.operator, env=e)
         out.append(auto_exposure(res.hdr, res.mask, state.operator))
     return out
+
+
+def light_counts(args) -> tuple:
+    """The point lights of the rig ``(without an environment, with one)``."""
+    if args.lights is not None:
+        return max(args.lights, 1), args.lights
+    return DEFAULT_LIGHTS, DEFAULT_ENV_LIGHTS
 
 
 def run(args) -> int:
@@ -291,18 +324,16 @@ def run(args) -> int:
     ensure_runtime_dir()
     _init_glfw(require("glfw", "the interactive viewer"))
     materials = load_materials(args.files)
+    envs = [get_envmap(spec) for spec in args.env or ()]
     state = initial_state(mesh, len(materials), w, h, exposure, args.tonemap)
+    state.n_envs = len(envs)
     device = get_device()
     renderer = Renderer(texture_format=args.texture_format, device=device)
-    if exposure == "auto":
-        base = material_exposures(Renderer(texture_format=args.texture_format, device=device), mesh,
-                                  materials, state, args.lights)
-    else:
-        base = [1.0] * len(materials)
+    base = {}  # (material, environment) -> auto exposure, measured when first shown
     rc_glfw = require("rendercanvas.glfw", "the interactive viewer")
     canvas, context, fmt, can_read = _open_canvas(rc_glfw, device, w, h)
     view = _Viewer(args, canvas, context, fmt, can_read, device, renderer, _Blit(device, fmt), mesh,
-                   materials, state, base)
+                   materials, state, base, envs=envs, auto=exposure == "auto")
     canvas.add_event_handler(view.on_event, "pointer_down", "pointer_move", "pointer_up", "wheel", "key_down")
     canvas.request_draw(view.draw)
     rc_glfw.loop.run()
@@ -320,8 +351,8 @@ def _check(args) -> tuple:
         raise InputError("-o/--screenshot needs --frames N (the frame to save)")
     if args.screenshot:
         check_output(args.screenshot, "-o")
-    if not 1 <= args.lights <= 64:
-        raise InputError(f"--lights must be within 1..64, got {args.lights}")
+    if args.lights is not None and not (0 if args.env else 1) <= args.lights <= 64:
+        raise InputError(f"--lights must be within {0 if args.env else 1}..64, got {args.lights}")
     parse_exposure(args.exposure)
     return w, h
 
@@ -359,10 +390,34 @@ class _Viewer:
     mesh: object
     materials: list
     state: ViewState
-    base_exposure: list
+    base_exposure: dict
+    envs: list = field(default_factory=list)
+    auto: bool = False
     frames: int = 0
     times: list = field(default_factory=list)
     shot: object = None
+
+    def scene(self, mat) -> tuple:
+        """``(point lights, environment or None, its name)`` of the current view for *mat*."""
+        st = self.state
+        n_plain, n_env = light_counts(self.args)
+        k = st.env_index if st.env_index < len(self.envs) else None
+        if k is None or isinstance(mat, TabulatedMaterial):
+            return st.lights(n_plain), None, "point lights" if k is None else "no env: tabulated"
+        env = self.renderer.lighting(self.envs[k]).rotated(st.env_rotation)
+        return st.lights(n_env) if n_env else [], env, f"env {self.envs[k].name} {st.env_rotation:g}°"
+
+    def exposure_of(self, index: int, mat, lights, env) -> float:
+        """The base exposure of material *index* under the current environment (auto: measured
+        the first time, from a small offscreen render)."""
+        key = (index, self.state.env_index if env is not None else len(self.envs))
+        if key not in self.base_exposure:
+            if not self.auto:
+                return 1.0
+            res = self.renderer.render(self.mesh, mat, self.state.camera(160, 120), lights,
+                                       operator=self.state.operator, env=env)  # the targets grow back next frame
+            self.base_exposure[key] = auto_exposure(res.hdr, res.mask, self.state.operator)
+        return self.base_exposure[key]
 
     def draw(self):
         pw, ph = self.canvas.get_physical_size()
@@ -371,10 +426,10 @@ class _Viewer:
         st, dev = self.state, self.device
         name, mat = self.materials[st.index]
         cam = st.camera(pw, ph)
-        exposure = st.exposure * self.base_exposure[st.index]
+        lights, env, where = self.scene(mat)
+        exposure = st.exposure * self.exposure_of(st.index, mat, lights, env)
         t0 = time.perf_counter()
-        cb = self.renderer.encode(self.mesh, mat, cam, st.lights(self.args.lights),
-                                  exposure=exposure, operator=st.operator)
+        cb = self.renderer.encode(self.mesh, mat, cam, lights, exposure=exposure, operator=st.operator, env=env)
         dev.queue.submit([cb])
         tex = self.context.get_current_texture()
         dev.queue.submit([self.blit.encode(self.renderer.display_texture, tex.create_view())])
@@ -382,7 +437,7 @@ class _Viewer:
         self.times = (self.times + [time.perf_counter() - t0])[-30:]
         self.frames += 1
         ms = 1e3 * float(np.mean(self.times))
-        self.canvas.set_title(f"brdfactor view [{st.index + 1}/{len(self.materials)}] {name} | "
+        self.canvas.set_title(f"brdfactor view [{st.index + 1}/{len(self.materials)}] {name} | {where} | "
                               f"{ms:.1f} ms ({1e3 / ms:.0f} fps) | exposure {exposure:.3g} {st.operator}")
         if self.args.frames and self.frames >= self.args.frames:
             if self.args.screenshot:

@@ -41,6 +41,9 @@ from ..errors import InputError, unknown_choice
 from ..factor.model import FactoredBRDF
 from ..factor.texture import LOG8_FLOOR, encode_log8
 from .gpu import get_device
+from .ibl.envgpu import EnvBinder
+from .ibl.ggx import GGXMaterial
+from .ibl.realtime import EnvLighting, prepare_environment
 from .materials import LambertMaterial, TabulatedMaterial
 from .scene import Camera, GBuffer, Light
 from .shaders import (ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, UNIFORM_ROWS, log8_constants, material_key, scene_wgsl,
@@ -139,6 +142,10 @@ def _material_uniform(material, encoding: str, texture_format: str) -> np.ndarra
     :data:`~brdfactor.render.shaders.MATERIAL_STRUCT` for a factored material (α per term,
     log8 biases per term, kd, log8 spans per texture); row 0 = α for Lambert/tabulated."""
     uni = np.zeros((MATERIAL_UNIFORM_BYTES // 16, 4), np.float32)
+    if isinstance(material, GGXMaterial):
+        rows = material.uniform_rows()
+        uni[:len(rows)] = rows
+        return uni
     if not isinstance(material, FactoredBRDF):
         uni[0, :3] = material.alpha
         return uni
@@ -171,15 +178,24 @@ class Renderer:
         Face culling (meshes are counter-clockwise seen from outside).
     device : wgpu.GPUDevice, optional
         Defaults to :func:`brdfactor.render.gpu.get_device`.
+    env_taps : {1, 4, "auto"}
+        Taps along a factored material's lobe under an environment (:mod:`brdfactor.render.ibl.lobes`;
+        default 1, the faster; 4 keeps more of an anisotropic lobe's shape).
+    env_diffuse : {"sh", "layer"}
+        How a factored material's diffuse part gathers an environment (:mod:`brdfactor.render.ibl.realtime`;
+        default nine SH coefficients).
 
     Materials are a :class:`~brdfactor.factor.FactoredBRDF`, a
     :class:`~brdfactor.render.materials.LambertMaterial` or a
-    :class:`~brdfactor.render.materials.TabulatedMaterial`; GPU copies of meshes and
-    materials are cached while the same objects are passed again.
+    :class:`~brdfactor.render.materials.TabulatedMaterial` (or, for comparisons, a
+    :class:`~brdfactor.render.ibl.ggx.GGXMaterial`); GPU copies of meshes and
+    materials are cached while the same objects are passed again. ``env=`` of
+    :meth:`render` lights the scene by an environment too (:mod:`brdfactor.render.ibl`):
+    factored, Lambertian and GGX materials.
     """
 
     def __init__(self, *, texture_format: str | None = DEFAULT_TEXTURE_FORMAT, hdr_format: str = "rgba16float",
-                 msaa: int = 1, cull: str = "back", device=None):
+                 msaa: int = 1, cull: str = "back", device=None, env_taps=1, env_diffuse: str = "sh"):
 
         self.wgpu = require("wgpu", "GPU rendering")
         if texture_format is not None and texture_format not in TEXTURE_FORMATS:
@@ -201,6 +217,9 @@ class Renderer:
         self._pipelines = {}
         self._lights_buf = None
         self._wait_mode = None
+        self._env_options = (env_taps, env_diffuse)
+        self._env_binder = None
+        self._lightings = {}
         self._frame_buf = self.device.create_buffer(
             size=112, usage=self.wgpu.BufferUsage.UNIFORM | self.wgpu.BufferUsage.COPY_DST
             | self.wgpu.BufferUsage.COPY_SRC)
@@ -301,7 +320,7 @@ class Renderer:
         if hit is not None and hit[0] is material:
             return hit[1]
 
-        if not isinstance(material, (FactoredBRDF, LambertMaterial, TabulatedMaterial)):
+        if not isinstance(material, (FactoredBRDF, LambertMaterial, TabulatedMaterial, GGXMaterial)):
             raise InputError(f"cannot render a {type(material).__name__}: use a FactoredBRDF, a "
                              f"LambertMaterial, or tabulate the source (render.materials.tabulate)")
         S, d = self.wgpu.ShaderStage, self.device
@@ -337,17 +356,21 @@ class Renderer:
                                          encoding=encoding)
             self._pipelines[skey] = pipe
         group = d.create_bind_group(layout=pipe["group1_layout"], entries=entries)
-        gm = {"pipe": pipe, "group1": group, "keep": (ubuf, textures)}
+        gm = {"pipe": pipe, "group1": group, "keep": (ubuf, textures), "key": skey, "encoding": encoding}
         if len(self._materials) > 16:
             self._materials.clear()
         self._materials[key] = (material, gm)
         return gm
 
-    def _build_pipelines(self, material, layout_entries, *, gbuffer: bool = False, encoding: str = "linear"):
+    def _build_pipelines(self, material, layout_entries, *, gbuffer: bool = False, encoding: str = "linear",
+                         group1_layout=None, env=None, env_layout=None):
+        """The shading (and G-buffer) pipelines of *material*; with *env* (a shader variant of
+        :mod:`brdfactor.render.ibl.shading`) the environment-lit one, bind group 2 *env_layout*."""
         d = self.device
-        module = d.create_shader_module(code=scene_wgsl(material, encoding))
-        group1_layout = d.create_bind_group_layout(entries=layout_entries)
-        shade_layout = d.create_pipeline_layout(bind_group_layouts=[self._group0_layout, group1_layout])
+        module = d.create_shader_module(code=scene_wgsl(material, encoding, env))
+        group1_layout = group1_layout or d.create_bind_group_layout(entries=layout_entries)
+        groups = [self._group0_layout, group1_layout] + ([env_layout] if env is not None else [])
+        shade_layout = d.create_pipeline_layout(bind_group_layouts=groups)
         gbuf_layout = d.create_pipeline_layout(bind_group_layouts=[self._group0_layout])
         vertex = {
             "module": module, "entry_point": "vs_main",
@@ -373,6 +396,39 @@ class Renderer:
                 fragment={"module": module, "entry_point": "fs_gbuffer",
                           "targets": [{"format": GBUFFER_FORMAT}] * 3})
         return {"shade": shade, "gbuffer": gbuf, "group1_layout": group1_layout}
+
+    # ------------------------------------------------------------------ environment
+    def lighting(self, env) -> EnvLighting:
+        """*env* prepared for real-time shading: an :class:`EnvLighting` as it is, an environment
+        spec or :class:`EnvMap` prepared once (:func:`~brdfactor.render.ibl.realtime.prepare_environment`)."""
+        if isinstance(env, EnvLighting):
+            return env
+        key = env if isinstance(env, str) else id(env)
+        hit = self._lightings.get(key)
+        if hit is None or hit[0] is not env:
+            hit = (env, prepare_environment(env))
+            if len(self._lightings) > 8:
+                self._lightings.clear()
+            self._lightings[key] = hit
+        return hit[1]
+
+    def env_binder(self) -> EnvBinder:
+        """The GPU resources of environments and lobe tables (:class:`~brdfactor.render.ibl.envgpu.EnvBinder`)."""
+        if self._env_binder is None:
+            taps, diffuse = self._env_options
+            self._env_binder = EnvBinder(self.device, taps=taps, diffuse=diffuse)
+        return self._env_binder
+
+    def _env_pipeline(self, material, gmat, variant):
+        """The environment-lit shading pipeline of a cached material and shader variant."""
+        key = gmat["key"] + ("env",) + tuple(variant)
+        pipe = self._pipelines.get(key)
+        if pipe is None:
+            pipe = self._build_pipelines(material, None, encoding=gmat["encoding"],
+                                         group1_layout=gmat["pipe"]["group1_layout"], env=variant,
+                                         env_layout=self.env_binder().layout(variant))
+            self._pipelines[key] = pipe
+        return pipe["shade"]
 
     # ------------------------------------------------------------------ per frame
     def _group0(self, camera: Camera, lights, exposure: float, operator: str):
@@ -411,11 +467,12 @@ class Renderer:
         return self._group0_cache
 
     def encode(self, mesh, material, camera: Camera, lights, *, exposure: float = 1.0,
-               operator: str = "reinhard", texture_format: str | None = None, target_view=None):
+               operator: str = "reinhard", texture_format: str | None = None, target_view=None, env=None):
         """Write the uniforms and record one shading pass; returns the command buffer.
 
         ``target_view`` optionally replaces the display target (it must be ``rgba8unorm``
-        of the camera's size; used by the viewer).
+        of the camera's size; used by the viewer). ``env``: an environment lighting the
+        scene too (:meth:`lighting`); its key lights join *lights*.
         """
         tf = texture_format or self.texture_format or (
             material.storage_8bit if isinstance(material, FactoredBRDF) else "unorm8")
@@ -423,6 +480,12 @@ class Renderer:
             raise unknown_choice("texture format", tf, TEXTURE_FORMATS)
         t = self._ensure_targets(int(camera.width), int(camera.height))
         gm, gmat = self._mesh(mesh), self._material(material, tf)
+        pipeline, group2 = gmat["pipe"]["shade"], None
+        if env is not None:
+            lighting = self.lighting(env)
+            variant, group2 = self.env_binder().bind_group(material, lighting)
+            pipeline = self._env_pipeline(material, gmat, variant)
+            lights = _as_light_list(lights) + lighting.lights()
         group0 = self._group0(camera, lights, exposure, operator)
         v = t["views"]
         display = target_view or v["display"]
@@ -437,9 +500,11 @@ class Renderer:
         enc = self.device.create_command_encoder()
         rp = enc.begin_render_pass(color_attachments=colors, depth_stencil_attachment={
             "view": depth_view, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
-        rp.set_pipeline(gmat["pipe"]["shade"])
+        rp.set_pipeline(pipeline)
         rp.set_bind_group(0, group0)
         rp.set_bind_group(1, gmat["group1"])
+        if group2 is not None:
+            rp.set_bind_group(2, group2)
         rp.set_vertex_buffer(0, gm["vb"])
         rp.set_index_buffer(gm["ib"], "uint32")
         rp.draw_indexed(gm["count"])
@@ -456,7 +521,7 @@ class Renderer:
         return np.ascontiguousarray(raw).view(dtype).reshape(height, width, channels)
 
     def render(self, mesh, material, camera: Camera, lights, *, exposure: float = 1.0,
-               operator: str = "reinhard", texture_format: str | None = None) -> RenderResult:
+               operator: str = "reinhard", texture_format: str | None = None, env=None) -> RenderResult:
         """Render one frame and read it back (display image, HDR radiance, coverage).
 
         Parameters
@@ -472,6 +537,9 @@ class Renderer:
         operator : {"reinhard", "clamp"}
         texture_format : {"log8", "unorm8", "float16"}, optional
             Overrides the renderer's default for this material.
+        env : EnvLighting, EnvMap or environment spec, optional
+            Light the scene by this environment too (``"sky"``, a ``.hdr`` file, ...):
+            one pass, its key lights added to *lights* (:mod:`brdfactor.render.ibl.realtime`).
 
         Examples
         --------
@@ -484,7 +552,7 @@ class Renderer:
         ((48, 64, 3), 'uint8', (48, 64, 3), True)
         """
         cb = self.encode(mesh, material, camera, lights, exposure=exposure, operator=operator,
-                         texture_format=texture_format)
+                         texture_format=texture_format, env=env)
         self.device.queue.submit([cb])
         t = self._targets
         w, h = t["size"]
@@ -544,7 +612,7 @@ class Renderer:
 
     def time_frames(self, mesh, material, camera: Camera, lights, *, frames: int = 50, warmup: int = 3,
                     exposure: float = 1.0, operator: str = "reinhard",
-                    texture_format: str | None = None) -> np.ndarray:
+                    texture_format: str | None = None, env=None) -> np.ndarray:
         """Render *frames* frames of the same scene; per-frame seconds, ``(frames,)``.
 
         Each time spans recording, ``queue.submit`` and waiting until the GPU has
@@ -554,7 +622,7 @@ class Renderer:
         if frames < 1:
             raise InputError(f"frames must be >= 1, got {frames}")
         q = self.device.queue
-        kw = dict(exposure=exposure, operator=operator, texture_format=texture_format)
+        kw = dict(exposure=exposure, operator=operator, texture_format=texture_format, env=env)
         for _ in range(max(warmup, 0)):
             q.submit([self.encode(mesh, material, camera, lights, **kw)])
             self.wait()

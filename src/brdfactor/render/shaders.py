@@ -45,6 +45,7 @@ from ..factor.layout import PROJECTIONS
 from ..factor.layouts import MAX_TERMS
 from ..factor.maps import MAPS, HemisphereMap
 from ..factor.model import FactoredBRDF
+from .ibl.shading import env_wgsl
 from .materials import LambertMaterial, TabulatedMaterial
 
 #: binding of the material uniform (α) inside the material's bind group
@@ -328,20 +329,25 @@ def material_wgsl(material, encoding: str = "linear") -> str:
         return source("lambert")
     if isinstance(material, TabulatedMaterial):
         return source("tabulated")
+    if hasattr(material, "wgsl") and not isinstance(material, FactoredBRDF):  # e.g. ibl.ggx.GGXMaterial
+        return material.wgsl()
     return factored_bindings_wgsl(material) + "\n" + factored_functions(material, encoding=encoding)
 
 
 def material_maps(material) -> list:
     """The hemisphere maps a renderer material's shader reads (none for Lambert/tabulated)."""
-    if isinstance(material, (LambertMaterial, TabulatedMaterial)):
+    if not isinstance(material, FactoredBRDF):
         return []
     return list(material.maps)
 
 
-def scene_wgsl(material, encoding: str = "linear") -> str:
-    """The whole shader module (vertex, shading, G-buffer) for *material*."""
+def scene_wgsl(material, encoding: str = "linear", env=None) -> str:
+    """The whole shader module (vertex, shading, G-buffer) for *material*; *env* ``None``
+    (no environment: ``env_radiance`` returns 0) or ``(kind, taps, diffuse)`` of
+    :func:`brdfactor.render.ibl.shading.env_wgsl` (the environment term, bind group 2)."""
     brdf = shader_header("wgsl", material_maps(material)) + "\n" + material_wgsl(material, encoding)
-    return source("scene").replace("{{BRDF}}", brdf)
+    envcode = env_wgsl(None) if env is None else env_wgsl(*env)
+    return source("scene").replace("{{BRDF}}", brdf).replace("{{ENV}}", envcode)
 
 
 def material_key(material, encoding: str = "linear") -> tuple:
@@ -350,6 +356,8 @@ def material_key(material, encoding: str = "linear") -> tuple:
         return ("lambert",)
     if isinstance(material, TabulatedMaterial):
         return ("tabulated",)
+    if hasattr(material, "shader_key") and not isinstance(material, FactoredBRDF):
+        return tuple(material.shader_key)
     return ("factored", encoding, material.layout.factors, material.layout.terms, material.has_kd,
             tuple((m.map_name, m.shrink) for m in material.maps))
 

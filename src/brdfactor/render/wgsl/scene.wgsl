@@ -1,6 +1,7 @@
 // Forward shading of a mesh and its G-buffer pass (brdfactor.render.renderer).
 //
 //   L = sum_k I_k f(l_k, v) max(n.l_k, 0)      (point lights: I_k / d_k^2)
+//       + env_radiance(...)                      (an environment, when one is bound)
 //
 // with l, v in the local frame (t, b = n x t, n) of the pixel; 0 when v.z <= 0 or
 // l.z <= 0 (the horizon rule of BRDFSource). The BRDF is split into a view part
@@ -71,6 +72,9 @@ fn surface(o: VsOut) -> Surface {
 
 {{BRDF}}
 
+// The environment's part of the radiance (brdfactor.render.ibl.shading): 0 without one.
+{{ENV}}
+
 fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
     let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
     let hi = 1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - 0.055;
@@ -92,7 +96,12 @@ fn shade(s: Surface) -> vec3<f32> {
     if (v.z <= 0.0) {
         return radiance;
     }
-    let fv = brdf_view(v);
+    // the view part of the BRDF, for the point lights (none: skipped; zero-initialised)
+    var fv: BrdfView;
+    if (frame.flags.x > 0u) {
+        fv = brdf_view(v);
+    }
+    radiance = env_radiance(s, v, vw, fv);
     for (var k = 0u; k < frame.flags.x; k = k + 1u) {
         let light = lights[k];
         var lw = light.position.xyz;

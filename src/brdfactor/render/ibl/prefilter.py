@@ -1,0 +1,144 @@
+r"""Prefiltered environments: an equirectangular map convolved with isotropic lobes.
+
+.. math:: P_K(\mathbf d) = \frac{\int K(\mathbf d\cdot\omega)\, L_{env}(\omega)\, d\omega}
+                                {\int K(\mathbf d\cdot\omega)\, d\omega}
+
+for every texel centre :math:`\mathbf d` of an ``H x 2H`` map (the convention of
+:mod:`brdfactor.render.envmaps.envmap`, without its rotation: the shader rotates the
+lookup direction). An isotropic kernel depends on the angle γ between the texel
+directions only, :math:`\cos\gamma = \cos\theta_o\cos\theta_i + \sin\theta_o\sin\theta_i
+\cos(\phi_i - \phi_o)`, so for one output row and one input row the sum over the input
+columns is a circular convolution in φ: one FFT per row pair (:func:`convolve`). Exact
+quadrature over the texels (no sampling noise); each output row's weights are normalised
+to sum to 1, so a constant environment stays exactly constant (the white furnace).
+
+:func:`phong_stack` filters with the normalised clamped cosine powers
+:math:`K_n(\cos\gamma) = \tfrac{n+1}{2\pi}\max(\cos\gamma, 0)^n`, one layer per exponent of
+:data:`EXPONENTS`: layer 0 (:math:`n = 1`) is the irradiance divided by π, the diffuse
+term; the sharper layers are the specular lobes of :mod:`.lobes`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import InputError
+from ..envmaps import EnvMap, direction_to_uv, get_envmap, uv_to_direction
+
+#: the clamped-cosine exponents of the layers of :func:`phong_stack` (layer k: 2^k)
+EXPONENTS = 2.0 ** np.arange(11)
+#: rows of the prefiltered maps (columns: twice as many); 1.4° texels, the sharpest
+#: layer (n = 1024, σ ≈ 1.8°) spans about 1.3 texels
+DEFAULT_HEIGHT = 128
+#: output rows convolved at once (bounds the temporary (rows, H, W) kernel arrays)
+_ROWS = 16
+
+
+def resample(env, height: int) -> np.ndarray:
+    """The unrotated pixels of *env* at ``height x 2·height`` texels, float64: area-weighted
+    (power-preserving: each new texel is the solid-angle mean of the old ones it overlaps)
+    when shrinking, bilinear when growing."""
+    env = get_envmap(env)
+    height = int(height)
+    if height < 2:
+        raise InputError(f"a prefiltered map needs at least 2 rows, got {height}")
+    pixels = env.pixels.astype(np.float64)
+    h, w = env.height, env.width
+    if h == height:
+        return pixels
+    if h < height:
+        flat = EnvMap(env.pixels, name=env.name)
+        i = (np.arange(height) + 0.5) / height
+        j = (np.arange(2 * height) + 0.5) / (2 * height)
+        return flat.radiance(uv_to_direction(*np.meshgrid(j, i)))
+    rows = _overlap(np.cos(np.pi * np.arange(h + 1) / h), np.cos(np.pi * np.arange(height + 1) / height))
+    cols = _overlap(np.arange(w + 1) / w, np.arange(2 * height + 1) / (2 * height))
+    out = np.tensordot(np.tensordot(rows, pixels, axes=(1, 0)), cols, axes=(1, 1)).transpose(0, 2, 1)
+    return out / (rows.sum(1)[:, None, None] * cols.sum(1)[None, :, None])
+
+
+def _overlap(old_edges: np.ndarray, new_edges: np.ndarray) -> np.ndarray:
+    """``(n_new, n_old)`` lengths of overlap of the intervals between monotone edges (the
+    band areas in cos θ for rows: their solid angle up to the constant Δφ)."""
+    lo_o, hi_o = np.minimum(old_edges[:-1], old_edges[1:]), np.maximum(old_edges[:-1], old_edges[1:])
+    lo_n, hi_n = np.minimum(new_edges[:-1], new_edges[1:]), np.maximum(new_edges[:-1], new_edges[1:])
+    return np.maximum(np.minimum(hi_n[:, None], hi_o[None, :]) - np.maximum(lo_n[:, None], lo_o[None, :]), 0.0)
+
+
+def convolve(pixels: np.ndarray, kernel, support: float = np.pi) -> np.ndarray:
+    """Convolve an unrotated equirectangular map ``(H, 2H, 3)`` with the isotropic
+    *kernel* ``K(cos γ) -> weight`` (vectorised, >= 0; 0 beyond the angle *support*), by
+    quadrature over the texels (module docstring). Returns the filtered map ``(H, 2H, 3)``."""
+    p = np.asarray(pixels, dtype=np.float64)
+    h, w = p.shape[:2]
+    if p.ndim != 3 or w != 2 * h or p.shape[2] != 3:
+        raise InputError(f"convolve needs an (H, 2H, 3) map, got {p.shape}")
+    theta = np.pi * (np.arange(h) + 0.5) / h
+    edges = np.cos(np.pi * np.arange(h + 1) / h)
+    d_omega = (edges[:-1] - edges[1:]) * (2 * np.pi / w)
+    cos_phi = np.cos(2 * np.pi * np.arange(w) / w)
+    ct, st = np.cos(theta), np.sin(theta)
+    spectrum = np.fft.rfft(p, axis=1).transpose(1, 0, 2)    # (W/2+1, H_in, 3)
+    reach = int(np.ceil(min(float(support), np.pi) / (np.pi / h))) + 1
+    out = np.empty_like(p)
+    for s in range(0, h, _ROWS):
+        o = slice(s, min(s + _ROWS, h))
+        i = slice(max(s - reach, 0), min(o.stop + reach, h))  # the input rows within reach
+        c = ct[o, None, None] * ct[None, i, None] + st[o, None, None] * st[None, i, None] * cos_phi
+        k = np.asarray(kernel(np.clip(c, -1.0, 1.0)), dtype=np.float64) * d_omega[None, i, None]
+        total = k.sum(axis=(1, 2), keepdims=True)
+        if np.any(total <= 0):
+            raise InputError("the kernel has no weight at some texel (is it >= 0 near cos γ = 1?)")
+        khat = np.fft.rfft(k / total, axis=2).transpose(2, 0, 1)   # (W/2+1, rows, H_in); K even in Δφ
+        out[o] = np.fft.irfft(np.matmul(khat, spectrum[:, i]), n=w, axis=0).transpose(1, 0, 2)
+    return np.maximum(out, 0.0)
+
+
+def phong_kernel(exponent: float):
+    """The clamped cosine power :math:`\\max(\\cos\\gamma, 0)^n` (normalised by :func:`convolve`)."""
+    n = float(exponent)
+    return lambda c: np.maximum(c, 0.0) ** n
+
+
+def phong_support(exponent: float, eps: float = 1e-7) -> float:
+    """The angle beyond which :math:`\\cos^n\\gamma < \\epsilon` (the kernel's reach)."""
+    return float(min(np.arccos(eps ** (1.0 / float(exponent))), np.pi / 2))
+
+
+def phong_stack(pixels: np.ndarray, exponents=EXPONENTS) -> np.ndarray:
+    """The layers ``(L, H, 2H, 3)`` float32 of an unrotated map ``(H, 2H, 3)`` (e.g. from
+    :func:`resample`) filtered with the normalised clamped cosine powers of *exponents*."""
+    return np.stack([convolve(pixels, phong_kernel(n), phong_support(n)) for n in exponents]).astype(np.float32)
+
+
+def lookup(image: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Bilinear lookup ``(N, 3)`` of an unrotated equirectangular ``image (H, 2H, C)`` toward
+    *directions* ``(N, 3)`` (already in the map's frame): texel centres, wrapping in
+    azimuth, clamped at the poles, as :meth:`EnvMap.radiance` and the GPU sampler do."""
+    h, w = image.shape[:2]
+    uv = direction_to_uv(directions)
+    x, y = uv[:, 0] * w - 0.5, uv[:, 1] * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    tx, ty = (x - x0)[:, None], (y - y0)[:, None]
+    j0 = x0.astype(np.int64) % w
+    j1 = (j0 + 1) % w
+    i0 = np.clip(y0.astype(np.int64), 0, h - 1)
+    i1 = np.clip(y0.astype(np.int64) + 1, 0, h - 1)
+    top = (1 - tx) * image[i0, j0] + tx * image[i0, j1]
+    return (1 - ty) * top + ty * ((1 - tx) * image[i1, j0] + tx * image[i1, j1])
+
+
+def lookup_layers(stack: np.ndarray, directions: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """``(N, 3)``: the layers of *stack* ``(L, H, 2H, 3)`` at fractional *level* ``(N,)``
+    (clamped to ``[0, L-1]``), linear between the two nearest layers, toward *directions*."""
+    level = np.clip(np.asarray(level, dtype=np.float64), 0.0, stack.shape[0] - 1)
+    lo = np.floor(level).astype(np.int64)
+    hi = np.minimum(lo + 1, stack.shape[0] - 1)
+    t = (level - lo)[:, None]
+    out = np.zeros((directions.shape[0], 3))
+    for k in np.unique(np.concatenate([lo, hi])):
+        a, b = lo == k, (hi == k) & (t[:, 0] > 0)
+        if a.any():
+            out[a] += (1 - t[a]) * lookup(stack[k], directions[a])
+        if b.any():
+            out[b] += t[b] * lookup(stack[k], directions[b])
+    return out

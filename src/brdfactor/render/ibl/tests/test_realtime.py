@@ -1,0 +1,176 @@
+"""Real-time environment lighting on the CPU twin: the exact identities (white stays white,
+power is kept, rotating the environment is rotating the scene), the directional albedo
+from the factors, the anisotropy of the satin, and the error against Monte Carlo."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import brdfactor
+from brdfactor.factor.model import FactoredBRDF
+from brdfactor.render.envmaps import EnvMap, get_envmap, rotation_y
+from brdfactor.render.envmaps.builtin import SUN_DIRECTION
+from brdfactor.render.ibl import integrate_until, sh
+from brdfactor.render.ibl.compare import image_figures
+from brdfactor.render.ibl.lights import extract_key_lights, median_cut
+from brdfactor.render.ibl.lobefit import fit_view_table
+from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
+from brdfactor.render.ibl.montecarlo import shading_points
+from brdfactor.render.ibl.prefilter import convolve, phong_kernel, phong_stack, resample
+from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
+from brdfactor.render.reference import raytrace_sphere_gbuffer
+from brdfactor.render.scene import Camera, GBuffer
+from brdfactor.testing import TOL
+
+from ...tests.scenes import map_texture
+
+
+@pytest.fixture(scope="module")
+def satin():
+    return brdfactor.fit("satin", resolution=16, samples=20000, validation=0, progress=False)
+
+
+@pytest.fixture(scope="module")
+def isotropic():
+    """An isotropic factored model: p(θ)·q(θh)·p(θ) on polar maps."""
+    return FactoredBRDF([map_texture("polar", 16, 1, 0.3), map_texture("polar", 16, 2, 0.05)], [0.6, 0.5, 0.4],
+                        "pqp", "polar", interpolation="log")
+
+
+def _lambertian(albedo: float) -> FactoredBRDF:
+    return FactoredBRDF([np.ones((8, 8, 3))] * 2, alpha=albedo / np.pi, interpolation="linear")
+
+
+def test_white_stays_white_through_the_prefilter():
+    white = np.ones((32, 64, 3))
+    for n in (1.0, 16.0, 1024.0):
+        np.testing.assert_allclose(convolve(white, phong_kernel(n)), 1.0, atol=TOL["env_exact"])
+    coeffs = sh.project(white)
+    n = np.random.default_rng(0).normal(size=(50, 3))
+    np.testing.assert_allclose(sh.irradiance(coeffs, n / np.linalg.norm(n, axis=1, keepdims=True)), np.pi,
+                               rtol=TOL["env_exact"])
+
+
+def test_resampling_keeps_the_power():
+    env = get_envmap("sky")
+    small = resample(env, 64)
+    mean = EnvMap(small.astype(np.float32)).mean_radiance()
+    np.testing.assert_allclose(mean, env.mean_radiance(), rtol=1e-6)  # float32 pixels
+
+
+def test_sh_irradiance_is_exact_for_a_band_2_environment():
+    """Ramamoorthi & Hanrahan's nine coefficients hold all of an environment of band <= 2."""
+    env = get_envmap("white?height=128")
+    d = env.directions()
+    pix = (1.0 + 0.5 * d[..., 1:2] + 0.3 * d[..., 0:1] + 0.4 * (d[..., 0:1] ** 2 - d[..., 2:3] ** 2)) * [1.0, 0.8, 0.6]
+    env = EnvMap(pix.astype(np.float32))
+    n = np.random.default_rng(1).normal(size=(40, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    got = sh.irradiance(sh.project(env.pixels), n)
+    np.testing.assert_allclose(got, env.irradiance(n), rtol=TOL["env_sh_band2"])
+
+
+def test_key_lights_take_the_sun_and_keep_the_power():
+    env = get_envmap("sky")
+    residual, lights = extract_key_lights(env)
+    assert len(lights) == 1
+    d, rgb = lights[0]
+    assert np.degrees(np.arccos(np.clip(d @ SUN_DIRECTION, -1, 1))) < 0.5
+    total = residual.mean_radiance() * 4 * np.pi + rgb
+    np.testing.assert_allclose(total, env.mean_radiance() * 4 * np.pi, rtol=TOL["env_power"])
+    assert extract_key_lights(get_envmap("white"))[1] == []          # nothing compact and bright
+    lights = median_cut(env, 64)
+    assert 48 <= len(lights) <= 64      # fewer where a region shrank to one texel of the sun
+    np.testing.assert_allclose(sum(li.intensity for li in lights), env.mean_radiance() * 4 * np.pi,
+                               rtol=TOL["env_exact"])
+
+
+@pytest.mark.parametrize("which", ["satin", "isotropic"])
+def test_directional_albedo_from_the_factors(which, request):
+    """The table's albedo ∫ f cos dωi (its quadrature) against a finer, independent one."""
+    model = request.getfixturevalue(which)
+    table = fit_view_table(model, res=8)
+    wo, _ = view_directions(8)
+    pick = np.arange(0, 64, 5)
+    z = 1.0 - (np.arange(256) + 0.5) / 256
+    phi = 2 * np.pi * (np.arange(512) + 0.5) / 512
+    zz, pp = np.meshgrid(z, phi, indexing="ij")
+    s = np.sqrt(1 - zz * zz)
+    wi = np.stack([s * np.cos(pp), s * np.sin(pp), zz], -1).reshape(-1, 3)
+    for k in pick:
+        f = model.eval(wi, np.broadcast_to(wo[k], wi.shape), check=False)
+        ref = (f * wi[:, 2:3]).sum(0) * 2 * np.pi / wi.shape[0]
+        got = table.albedo.reshape(-1, 3)[k]
+        np.testing.assert_allclose(got, ref, rtol=TOL["env_albedo"])
+    np.testing.assert_allclose(table.diffuse + table.specular, table.albedo, rtol=TOL["env_exact"])
+
+
+def test_white_furnace_on_the_cpu_twin(isotropic):
+    """A white environment: a Lambertian returns its albedo, any material its directional albedo."""
+    cam = Camera(width=24, height=24)
+    gb = raytrace_sphere_gbuffer(cam)
+    light = prepare_environment("white?height=64", height=32)
+    assert light.sources == []
+    img = shade_environment(gb, cam, _lambertian(0.6), light, fit_view_table(_lambertian(0.6), res=4))
+    np.testing.assert_allclose(img[gb.mask], 0.6, rtol=TOL["env_furnace_gpu"])
+    table = fit_view_table(isotropic, res=8)
+    img = shade_environment(gb, cam, isotropic, light, table)
+    _, _, wo = shading_points(gb, cam)
+    np.testing.assert_allclose(img[gb.mask], table.lookup(wo)["a"] + table.lookup(wo)["s"], rtol=TOL["env_exact"])
+
+
+def test_rotating_the_environment_is_rotating_the_object(isotropic):
+    """Env turned by φ, camera fixed == env fixed, sphere and camera turned by -φ (CPU twin, float64)."""
+    phi = 37.0
+    cam = Camera(eye=np.array([0.3, 0.4, 3.0]), width=24, height=24)
+    r = rotation_y(-phi)
+    cam_r = Camera(eye=r @ cam.eye, target=r @ cam.target, width=24, height=24)
+    base = prepare_environment("sky")
+    table = fit_view_table(isotropic, res=8)
+    a = shade_environment(raytrace_sphere_gbuffer(cam), cam, isotropic, base.rotated(phi), table)
+    b = shade_environment(raytrace_sphere_gbuffer(cam_r), cam_r, isotropic, base, table)
+    assert np.abs(a).max() > 0
+    np.testing.assert_allclose(a, b, atol=1e-7 * np.abs(a).max())
+
+
+def _quadrature_image(gb, cam, env, model, n: int = 48) -> np.ndarray:
+    idx, (t, b, nrm), wo = shading_points(gb, cam)
+    wi, d_omega = hemisphere_quadrature(n)
+    out = np.zeros((gb.mask.size, 3))
+    for k in range(idx.size):
+        f = model.eval(wi, np.broadcast_to(wo[k], wi.shape), check=False)
+        w = wi[:, :1] * t[k] + wi[:, 1:2] * b[k] + wi[:, 2:3] * nrm[k]
+        out[idx[k]] = (f * env.radiance(w) * (wi[:, 2] * d_omega)[:, None]).sum(0)
+    return out.reshape(gb.mask.shape + (3,))
+
+
+@pytest.mark.slow
+def test_the_satin_stays_anisotropic(satin):
+    """Turning the tangents by 90° changes the satin's image under broad softboxes; the real-time
+    image changes the same way as the exact one (correlation of the differences), with 1 and 4 taps."""
+    cam = Camera(width=20, height=20)
+    gb = raytrace_sphere_gbuffer(cam)
+    turned = GBuffer(gb.position, gb.normal, np.cross(gb.normal, gb.tangent).astype(np.float32), gb.mask)
+    env = get_envmap("studio?height=64")
+    light = prepare_environment(env, height=64)
+    ref = _quadrature_image(gb, cam, env, satin) - _quadrature_image(turned, cam, env, satin)
+    m = gb.mask
+    assert np.linalg.norm(ref[m]) > 0.1 * np.linalg.norm(_quadrature_image(gb, cam, env, satin)[m])
+    for taps in (1, 4):
+        table = fit_view_table(satin, taps=taps)
+        got = shade_environment(gb, cam, satin, light, table) - shade_environment(turned, cam, satin, light, table)
+        corr = np.corrcoef(got[m].ravel(), ref[m].ravel())[0, 1]
+        print(f"taps {taps}: anisotropy signal {np.linalg.norm(got[m]) / np.linalg.norm(ref[m]):.2f} of the exact, "
+              f"correlation {corr:.3f}")
+        assert corr >= TOL["env_anisotropy_corr"]
+
+
+@pytest.mark.slow
+def test_realtime_matches_monte_carlo_of_the_same_model(satin):
+    cam = Camera(width=32, height=32)
+    gb = raytrace_sphere_gbuffer(cam)
+    ref = integrate_until(gb, cam, "sky", satin, target=0.02, max_spp=4096)
+    img = shade_environment(gb, cam, satin, prepare_environment("sky"), fit_view_table(satin))
+    fig = image_figures(ref.radiance, img, gb.mask, stderr=ref.stderr)
+    print(f"real-time vs Monte Carlo: {fig}")
+    assert fig["psnr"] >= TOL["env_realtime_mc_psnr"]
