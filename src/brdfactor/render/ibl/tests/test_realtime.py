@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import brdfactor
 from brdfactor.factor.model import FactoredBRDF
 from brdfactor.render.envmaps import EnvMap, get_envmap, rotation_y
 from brdfactor.render.envmaps.builtin import SUN_DIRECTION
@@ -16,25 +15,12 @@ from brdfactor.render.ibl.lights import extract_key_lights, median_cut
 from brdfactor.render.ibl.lobefit import fit_view_table
 from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
 from brdfactor.render.ibl.montecarlo import shading_points
-from brdfactor.render.ibl.prefilter import convolve, phong_kernel, phong_stack, resample
+from brdfactor.render.ibl.prefilter import convolve, phong_kernel, resample
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
 from brdfactor.render.reference import raytrace_sphere_gbuffer
 from brdfactor.render.scene import Camera, GBuffer
 from brdfactor.testing import TOL
 
-from ...tests.scenes import map_texture
-
-
-@pytest.fixture(scope="module")
-def satin():
-    return brdfactor.fit("satin", resolution=16, samples=20000, validation=0, progress=False)
-
-
-@pytest.fixture(scope="module")
-def isotropic():
-    """An isotropic factored model: p(θ)·q(θh)·p(θ) on polar maps."""
-    return FactoredBRDF([map_texture("polar", 16, 1, 0.3), map_texture("polar", 16, 2, 0.05)], [0.6, 0.5, 0.4],
-                        "pqp", "polar", interpolation="log")
 
 
 def _lambertian(albedo: float) -> FactoredBRDF:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import brdfactor
 from brdfactor.factor.model import FactoredBRDF
 from brdfactor.render.envmaps import rotation_y
 from brdfactor.render.ibl.ggx import GGXMaterial
@@ -18,7 +17,7 @@ from brdfactor.render.metrics import psnr
 from brdfactor.render.scene import Light, auto_exposure, tonemap
 from brdfactor.testing import TOL
 
-from ...tests.scenes import camera, gpu_or_skip, map_texture, uv_sphere
+from ...tests.scenes import camera, gpu_or_skip, uv_sphere
 
 pytestmark = pytest.mark.gpu
 
@@ -29,17 +28,6 @@ def renderer():
     from brdfactor.render.renderer import Renderer
 
     return Renderer(hdr_format="rgba32float")
-
-
-@pytest.fixture(scope="module")
-def satin():
-    return brdfactor.fit("satin", resolution=16, samples=20000, validation=0, progress=False)
-
-
-@pytest.fixture(scope="module")
-def isotropic():
-    return FactoredBRDF([map_texture("polar", 16, 1, 0.3), map_texture("polar", 16, 2, 0.05)], [0.6, 0.5, 0.4],
-                        "pqp", "polar", interpolation="log")
 
 
 @pytest.fixture(scope="module")
