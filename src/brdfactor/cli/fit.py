@@ -96,6 +96,8 @@ def summary(fac) -> str:
     ic = r.invalid_counts
     lines.append(f"  invalid values: {ic.get('invalid_total', 0)} (nan {ic.get('nan', 0)}, negative "
                  f"{ic.get('negative', 0)}, zero {ic.get('zero', 0)}) -> {r.invalid}")
+    if ic.get("below_horizon_dropped"):
+        lines.append(f"  rows below the horizon without a value: {ic['below_horizon_dropped']} (dropped by the reader)")
     for where in ("fit", "validation"):
         e = r.errors.get(where)
         if not e:

@@ -13,12 +13,14 @@ and K·|grid| Cholesky factorizations. Essential for sparse data (CURET: 205 val
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from ..errors import FitError
 from .metrics import errors
 from .smoothness import Regulariser
-from .solvers.fast import solve_normal
+from .solvers.fast import solve_nearby, solve_normal
 from .system import normal_equations, observed_unknowns
 
 #: default λ grid of lam="auto"
@@ -29,7 +31,7 @@ LAM_GRID = tuple(float(v) for v in np.logspace(-4, 3, 15))
 FIT_FOLDS = 0xC5
 
 
-def kfold_rows(groups, k: int, seed=0, stream: int = FIT_FOLDS) -> list:
+def kfold_rows(groups, k: int, seed=0, stream: int = FIT_FOLDS, folds=None) -> list:
     """Held-out row indices of each of *k* folds: the distinct *groups* (rows that are
     copies of one measurement share a group and stay together) are shuffled with
     ``(seed, stream)`` and dealt to the folds in turn, so fold sizes differ by at most one
@@ -45,7 +47,8 @@ def kfold_rows(groups, k: int, seed=0, stream: int = FIT_FOLDS) -> list:
 
     Returns
     -------
-    list of k sorted (n_i,) int arrays, a partition of ``range(N)``.
+    list of k sorted (n_i,) int arrays, a partition of ``range(N)`` (only the folds
+    listed in *folds*, when given).
     """
     ug, inv = group_index(groups)
     if k < 2:
@@ -57,7 +60,7 @@ def kfold_rows(groups, k: int, seed=0, stream: int = FIT_FOLDS) -> list:
     fold_of_group = np.empty(ug.size, dtype=np.int64)
     fold_of_group[order] = np.arange(ug.size) % k
     f = fold_of_group[inv]
-    return [np.flatnonzero(f == i) for i in range(k)]
+    return [np.flatnonzero(f == i) for i in (range(k) if folds is None else folds)]
 
 
 def group_index(groups):
@@ -88,25 +91,70 @@ def _fit_without(problem, data, test, lams, build):
         yield build(problem, X, observed)
 
 
-def holdout_errors(problem, data, lam: float, n_holdout: int, seed, build) -> dict:
+def holdout_rows(data, n_holdout: int, seed) -> tuple:
+    """``(test rows, K)``: one fold of :func:`kfold_rows` (groups kept together) of about
+    *n_holdout* groups, K = ⌈groups / n_holdout⌉."""
+    groups = data.group if data.group is not None else np.arange(len(data))
+    n_groups = int(group_index(groups)[0].size)
+    k = max(2, -(-n_groups // max(1, int(n_holdout))))
+    return kfold_rows(groups, k, seed, folds=[0])[0], k
+
+
+@dataclass
+class HoldoutSplit:
+    """The normal equations of a fit's samples accumulated as two parts, the held-out
+    rows and the rest, in one pass: ``full = train + test`` solves the fit, ``train``
+    the held-out refit (:func:`holdout_errors`), so validating costs a second Cholesky,
+    not a second pass over the data."""
+
+    test: np.ndarray
+    k: int
+    train: object
+    full: object
+    #: receives the full system's Cholesky solve (the fast solver's ``factor_sink``)
+    sink: list = field(default_factory=list)
+
+
+def holdout_split(problem, data, n_holdout: int, seed) -> HoldoutSplit:
+    """Accumulate the :class:`HoldoutSplit` of *data* (see :func:`holdout_errors`)."""
+    test, k = holdout_rows(data, n_holdout, seed)
+    keep = np.ones(len(data), dtype=bool)
+    keep[test] = False
+    ne_train = normal_equations(problem, data, rows=keep)
+    ne_full = ne_train + normal_equations(problem, data, rows=~keep)
+    return HoldoutSplit(test, k, ne_train, ne_full)
+
+
+def holdout_errors(problem, data, lam: float, n_holdout: int, seed, build, split: HoldoutSplit | None = None) -> dict:
     """Errors on about *n_holdout* held-out measurements of a model refitted without them.
 
     The validation of large measured sample sets whose ``eval`` is only an interpolant
     (``source.interpolates``): one fold of :func:`kfold_rows` (groups kept together),
     K = ⌈groups / n_holdout⌉, predicted by the model fitted to the other rows — a
-    measurement is never compared with an interpolant of its neighbours. Returns
-    ``{"float": metrics, "8bit": metrics, "kind": str}``.
+    measurement is never compared with an interpolant of its neighbours. *split*: the
+    fold's normal equations when :func:`holdout_split` already accumulated them.
+    Returns ``{"float": metrics, "8bit": metrics, "kind": str}``.
     """
     groups = data.group if data.group is not None else np.arange(len(data))
-    n_groups = int(group_index(groups)[0].size)
-    k = max(2, -(-n_groups // max(1, int(n_holdout))))
-    test = kfold_rows(groups, k, seed)[0]
-    fac = next(_fit_without(problem, data, test, [lam], build))
+    if split is None:
+        test, k = holdout_rows(data, n_holdout, seed)
+        fac = next(_fit_without(problem, data, test, [lam], build))
+    else:
+        test, k = split.test, split.k
+        if not np.all(split.train.weight > 0):
+            raise FitError("the held-out validation fold leaves no valid training sample in some channel")
+        observed = observed_unknowns(split.train)  # before the regulariser is added in place
+        reg = Regulariser(problem, lam, float(np.mean(split.train.weight)))
+        if split.sink:  # PCG preconditioned by the full fit's factor: no second factorization
+            X, _ = solve_nearby(split.train, reg, split.sink[0], split.sink[0](split.train.r))
+        else:
+            X, _ = solve_normal(split.train, reg, overwrite=True)
+        fac = build(problem, X, observed)
     te = data.subset(test)
     f_ref, valid = np.where(te.c > 0, np.exp(te.b), np.nan), te.c > 0
-    return {"float": errors(fac.eval(te.wi, te.wo, check=False), f_ref, valid, te.wi, te.wo),
-            "8bit": errors(fac.eval(te.wi, te.wo, check=False, quantize=fac.storage_8bit), f_ref, valid,
-                           te.wi, te.wo),
+    f_float, f_8bit = fac.eval_float_and_8bit(te.wi, te.wo)
+    return {"float": errors(f_float, f_ref, valid, te.wi, te.wo),
+            "8bit": errors(f_8bit, f_ref, valid, te.wi, te.wo),
             "kind": f"{group_index(groups[test])[0].size} held-out measurements (1 of {k} folds, model refitted "
                     "without them)"}
 

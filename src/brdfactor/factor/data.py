@@ -39,7 +39,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..base.source import SCATTERED_MAX, BRDFSource, SampleSet, eval_chunked
 from ..directions.sampling import sample_pairs
@@ -118,6 +117,8 @@ def gather(src, samples, seed: int, progress: bool):
 def _solid_angle_estimate(wi, wo):
     x = np.hstack([wi, wo])
     k = min(9, x.shape[0])
+    from scipy.spatial import cKDTree  # lazily: scipy.spatial costs 0.15 s to import
+
     d, _ = cKDTree(x).query(x, k=k)
     r = d[:, -1]
     r = np.where(r > 0, r, np.median(r[r > 0]) if np.any(r > 0) else 1.0)
@@ -218,6 +219,9 @@ def _values(name, ss, invalid):
     f = np.asarray(ss.f, dtype=np.float64)
     valid = np.asarray(ss.valid, dtype=bool) & np.isfinite(f) & (f > 0)
     counts = _invalid_counts(f, valid)
+    dropped = int(getattr(ss, "meta", {}).get("below_horizon_dropped", 0))
+    if dropped:  # empty rows below the horizon, dropped by the reader
+        counts["below_horizon_dropped"] = dropped
     if not valid.any():
         raise FitError(f"{name}: no valid sample (all {len(ss)} values are zero, negative or NaN)")
     if invalid == "floor":

@@ -47,7 +47,7 @@ from ..errors import FitError, InputError
 from .layouts import get_layout
 from . import memory
 from .config import DEFAULT_SAMPLES, INVALID, WEIGHTS, FitConfig
-from .cv import LAM_GRID, cross_validate, holdout_errors, select_lambda
+from .cv import LAM_GRID, cross_validate, holdout_errors, holdout_split, select_lambda
 from .data import FLOOR_REL, ROTATE_ROWS, FitData, SampleSource, prepare
 from .metrics import errors as error_metrics
 from .metrics import evaluate as evaluate_metrics
@@ -61,6 +61,8 @@ from .system import Problem, observed_unknowns, rows_matrix, taps
 
 #: metrics on the fit samples use at most this many (a seeded subset)
 METRIC_ROWS = 50_000
+#: largest system whose fit and held-out refit share one pass (three dense Grams at once)
+SPLIT_MAX = 4096
 
 __all__ = ["fit", "FitConfig", "FitReport", "build_model", "choose_lambda", "solve", "score", "SampleSource",
            "DEFAULT_SAMPLES", "FLOOR_REL", "ROTATE_ROWS", "METRIC_ROWS", "WEIGHTS", "INVALID"]
@@ -135,14 +137,17 @@ def choose_lambda(problem, data: FitData, config: FitConfig, build, progress: bo
         return select_lambda(problem, data.samples, k, config.seed, build, grid, bar)
 
 
-def solve(problem, data: FitData, config: FitConfig, lam: float, progress: bool = True):
+def solve(problem, data: FitData, config: FitConfig, lam: float, progress: bool = True, ne=None):
     """Solve the regularised system at λ with ``config.solver`` (then ``config.refine``
-    Gauss–Newton steps). Returns ``X (n_unknowns, 3), SolveResult, refine_s or None``."""
+    Gauss–Newton steps); *ne*: a :class:`~brdfactor.factor.cv.HoldoutSplit` whose
+    ``full`` normal equations are the data's, already accumulated, for a solver that
+    takes them (it leaves its factor in ``ne.sink``). Returns ``X (n_unknowns, 3), SolveResult, refine_s or None``."""
     solver = get_solver(config.solver)
     make_reg = _regulariser(data)
+    given = {"ne": ne.full, "factor_sink": ne.sink} if ne is not None and solver.takes_normal_equations else {}
     with progress_bar(progress, solver.progress_total(problem, data.samples), f"fitting ({solver.name})") as bar:
         X, result = solver.solve(problem, data.samples, lambda p: make_reg(p, lam), tol=config.tol,
-                                 progress=bar)
+                                 progress=bar, **given)
     if not np.all(np.isfinite(X)):
         raise FitError(f"the {solver.name} solver produced non-finite values")
     if result.observed is None:
@@ -235,13 +240,20 @@ def _fit_sample_errors(fac, data: FitData, seed: int) -> dict:
     rows = np.arange(n) if n <= METRIC_ROWS else np.sort(rng.choice(n, METRIC_ROWS, False))
     fs = rows_all.subset(rows)
     f_ref = np.where(fs.c > 0, np.exp(fs.b), np.nan)
-    return {"float": error_metrics(fac.eval(fs.wi, fs.wo, check=False), f_ref, fs.c > 0, fs.wi, fs.wo),
-            "8bit": error_metrics(fac.eval(fs.wi, fs.wo, check=False, quantize=fac.storage_8bit), f_ref,
-                                  fs.c > 0, fs.wi, fs.wo)}
+    f_float, f_8bit = fac.eval_float_and_8bit(fs.wi, fs.wo)
+    return {"float": error_metrics(f_float, f_ref, fs.c > 0, fs.wi, fs.wo),
+            "8bit": error_metrics(f_8bit, f_ref, fs.c > 0, fs.wi, fs.wo)}
+
+
+def validates_on_holdout(src, data: FitData, config: FitConfig) -> bool:
+    """True when the validation is on held-out measurements of a dense measured set
+    (:func:`brdfactor.factor.cv.holdout_errors`), not on fresh pairs of the source."""
+    return bool(config.validation) and not data.scattered and data.origin != "random pairs" and \
+        (isinstance(src, SampleSource) or src.interpolates)
 
 
 def score(fac, src, problem, data: FitData, config: FitConfig, lam: float, build, cv_report=None,
-          progress: bool = True):
+          progress: bool = True, split=None):
     """Errors of the fitted model (module docstring): on the fit samples, and on validation
     data — K-fold held-out samples for scattered measurements, fresh random pairs evaluated
     from *src* otherwise. Returns ``(errors, cv_report)`` (``cv_report["at_lam"]``: the
@@ -251,10 +263,11 @@ def score(fac, src, problem, data: FitData, config: FitConfig, lam: float, build
     if data.scattered and (validation or cv):
         rep = cross_validate(problem, data.samples, [lam], int(cv or 5), config.seed, build)
         err["validation"] = {"float": rep["errors"][0], "kind": f"{rep['k']}-fold held-out samples"}
-    elif validation and data.origin != "random pairs" and (isinstance(src, SampleSource) or src.interpolates):
+    elif validates_on_holdout(src, data, config):
         # eval away from the measurements is only an interpolant (or nothing): validate on
         # held-out measurements, with the model refitted without them
-        err["validation"] = holdout_errors(problem, data.samples, lam, int(validation), config.seed, build)
+        err["validation"] = holdout_errors(problem, data.samples, lam, int(validation), config.seed, build,
+                                           split)
     elif validation:
         vwi, vwo = sample_pairs(int(validation), "uniform", np.random.default_rng([int(config.seed), 4]))
         vf = eval_chunked(src, vwi, vwo, progress, "validation")
@@ -370,12 +383,17 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     lam, cv_report = choose_lambda(problem.terms()[0], data, config, build, progress)
     times["lambda_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    kd, observed = None, None
+    kd, observed, split = None, None, None
     if is_sum(config):
         X, kd, result, observed = solve_terms(problem, data, config, lam, progress)
         refine_s = None
     else:
-        X, result, refine_s = solve(problem, data, config, lam, progress)
+        split = None
+        if validates_on_holdout(src, data, config) and get_solver(config.solver).takes_normal_equations \
+                and problem.n_unknowns <= SPLIT_MAX:
+            # one pass accumulates the fit's and the held-out refit's normal equations
+            split = holdout_split(problem, data.samples, int(config.validation), config.seed)
+        X, result, refine_s = solve(problem, data, config, lam, progress, ne=split)
         observed = result.observed
     times["solve_s"] = time.perf_counter() - t0 - (refine_s or 0.0)
     if refine_s is not None:
@@ -384,7 +402,7 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
         result.info["memory_fallback"] = memory_note
     fac = build(problem, X, observed, kd=kd)
     t0 = time.perf_counter()
-    err, cv_report = score(fac, src, problem, data, config, lam, build, cv_report, progress)
+    err, cv_report = score(fac, src, problem, data, config, lam, build, cv_report, progress, split)
     times["errors_s"] = time.perf_counter() - t0
     times["total_s"] = time.perf_counter() - t_start
     report = FitReport(

@@ -85,8 +85,10 @@ def evaluate(fac, wi, wo, f, valid=None) -> dict:
     """Errors of FactoredBRDF *fac* at pairs (wi, wo) against *f*: ``{"float": ...,
     "8bit": ...}``, the latter with textures stored at 8 bits as the renderer samples
     them by default (:meth:`FactoredBRDF.eval` with ``quantize=fac.storage_8bit``, log8)."""
-    return {"float": errors(fac.eval(wi, wo, check=False), f, valid, wi, wo),
-            "8bit": errors(fac.eval(wi, wo, check=False, quantize=fac.storage_8bit), f, valid, wi, wo)}
+    both = getattr(fac, "eval_float_and_8bit", None)  # shared lookups where the model has them
+    f_float, f_8bit = both(wi, wo) if both is not None else \
+        (fac.eval(wi, wo, check=False), fac.eval(wi, wo, check=False, quantize=fac.storage_8bit))
+    return {"float": errors(f_float, f, valid, wi, wo), "8bit": errors(f_8bit, f, valid, wi, wo)}
 
 
 def laplacian_energy(fac) -> float:

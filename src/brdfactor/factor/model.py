@@ -269,11 +269,34 @@ class FactoredBRDF(BRDFSource):
         texs = self._textures(enc)
         return self._eval_above_horizon(lambda a, b: self._product(texs, a, b), wi, wo, check)
 
-    def _log_product(self, logs, wi, wo):
+    def eval_float_and_8bit(self, wi, wo) -> tuple:
+        """``(eval(wi, wo), eval(wi, wo, quantize=storage_8bit))`` of trusted directions,
+        sharing the texture lookups (the error reports compute both)."""
+        if self.interpolation != "log":
+            return (self.eval(wi, wo, check=False), self.eval(wi, wo, check=False, quantize=self.storage_8bit))
+        logs_f = [(lt.reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
+        logs_8 = [(c.reshape(-1, 3) / 255.0, lo, span) for c, lo, span in self.log8()]
+        both = {}
+
+        def pair(a, b):
+            lk = self.lookups(a, b)
+            both["8bit"] = self._log_product(logs_8, a, b, lk)
+            return self._log_product(logs_f, a, b, lk)
+
+        f = self._eval_above_horizon(pair, wi, wo, False)
+        q = np.zeros_like(f)
+        if "8bit" in both:
+            up = (np.asarray(wi)[:, 2] > 0) & (np.asarray(wo)[:, 2] > 0)
+            q[up] = both["8bit"]
+        return f, q
+
+    def _log_product(self, logs, wi, wo, lookups=None):
         """kd + Σ_k α_k ∏ exp(lo + span · bilinear(u)): geometric lookups of log8 codes u =
-        codes/255 (or, with lo = 0 and span = 1, of u = log T: the float ``"log"`` model)."""
+        codes/255 (or, with lo = 0 and span = 1, of u = log T: the float ``"log"`` model);
+        *lookups*: :meth:`lookups` of (wi, wo), when already computed."""
         g = [np.broadcast_to(np.log(np.maximum(a, 1e-300)), (wi.shape[0], 3)).copy() for a in self.alphas]
-        for k, (t, idx, w) in zip(self.layout.term_of_factor(), self.lookups(wi, wo)):
+        lookups = self.lookups(wi, wo) if lookups is None else lookups
+        for k, (t, idx, w) in zip(self.layout.term_of_factor(), lookups):
             u, lo, span = logs[t]
             g[k] += lo + span * np.einsum("nk,nkc->nc", w, u[idx])
         return self._sum(np.exp(gk) for gk in g)

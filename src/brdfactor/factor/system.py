@@ -448,6 +448,14 @@ class NormalEquations:
     def gram(self, ch: int):
         return self.G if self.corr[ch] is None else self.G + self.corr[ch].toarray()
 
+    def __add__(self, other: NormalEquations) -> NormalEquations:
+        """The normal equations of the union of two disjoint row sets (sums of their Grams,
+        corrections, right-hand sides and weights): a fit and its held-out refit share
+        one pass over the data (:func:`brdfactor.factor.cv.holdout_split`)."""
+        corr = [a if b is None else b if a is None else (a + b).tocsr() for a, b in zip(self.corr, other.corr)]
+        return NormalEquations(self.G + other.G, corr, self.r + other.r, self.weight + other.weight,
+                               self.n_samples + other.n_samples)
+
 
 #: largest extra Gram copy (bytes) that a second accumulation thread may hold
 _THREAD_GRAM_BYTES = 128 << 20
@@ -557,7 +565,8 @@ def _corrections(problem, data, partial) -> list:
     return corr
 
 
-def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, progress=None) -> NormalEquations:
+def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, progress=None,
+                     rows: np.ndarray | None = None) -> NormalEquations:
     """Accumulate :class:`NormalEquations` in one streaming pass over *data*.
 
     Memory: the dense ``(n, n)`` Gram (n unknowns) plus one chunk of taps, whatever
@@ -565,9 +574,21 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
     enough to be accumulated on several cores); the rows valid in some channels only are gathered at once
     into sparse per-channel corrections (memory ∝ their number: meant for the few
     masked values of real data). *progress* is an optional tqdm bar advanced by samples.
+    *rows*: an (N,) bool mask, the rows to accumulate (all by default; a mask saves
+    copying a subset of the data).
     """
     n = problem.n_unknowns
     c_shared, partial, used = _row_classes(data)
+    weight, n_rows = data.weight_total, len(data)
+    if rows is not None:
+        rows = np.asarray(rows, dtype=bool)
+        partial = partial & rows
+        if used is not None:  # and valid in some channel
+            keep = np.zeros(len(data), dtype=bool)
+            keep[used] = True
+            rows = rows & keep
+        used = np.flatnonzero(rows)
+        weight, n_rows = data.c[rows].sum(axis=0), int(np.count_nonzero(rows))
     if progress is not None and used is not None:
         progress.update(len(data) - used.size)
     n_chunks = len(range(0, len(data) if used is None else used.size, chunk))
@@ -581,4 +602,4 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
         r += r_
     del parts
     G = gram_finish(S, D)
-    return NormalEquations(G, _corrections(problem, data, partial), r, data.weight_total, len(data))
+    return NormalEquations(G, _corrections(problem, data, partial), r, weight, n_rows)

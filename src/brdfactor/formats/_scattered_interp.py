@@ -35,7 +35,6 @@ the local sampling density), and never leaves the range of the measured values.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 #: distance below which a query is taken to coincide with a measurement
 EXACT = 1e-12
@@ -76,6 +75,8 @@ class ScatteredInterpolant:
         self.k = int(max(1, min(k, x.shape[0])))
         self.power = float(power)
         self.reciprocal = bool(reciprocal)
+        from scipy.spatial import cKDTree  # lazily: 0.15 s to import, needed only to interpolate
+
         self._tree = cKDTree(x)
         self._fv = fv
         self._vv = vv

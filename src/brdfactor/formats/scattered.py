@@ -44,8 +44,12 @@ Example::
 
 Validation (the whole file, before use): missing columns, wrong shapes, non-numbers,
 NaN/inf in directions, non-unit direction vectors, directions at or below the horizon
-(θ >= 90°) and bad weights are errors naming the file and the row. NaN, negative and
-zero values are kept and flagged invalid in the validity mask (:class:`SampleSet`).
+(θ >= 90°) that carry a value, and bad weights are errors naming the file and the row.
+Rows below the horizon whose values are all zero, negative or NaN — the empty cells of a
+grid such as ``brdfactor directions merl`` evaluated by ``brdfactor eval`` — hold no
+measurement: they are dropped and counted (``SampleSet.meta["below_horizon_dropped"]``).
+NaN, negative and zero values above the horizon are kept and flagged invalid in the
+validity mask (:class:`SampleSet`).
 """
 from __future__ import annotations
 
@@ -118,7 +122,9 @@ class ScatteredSource(BRDFSource):
 
 
 # -- validation shared by both layouts -----------------------------------------------
-def _check_dirs(path, name: str, w, linenos=None) -> np.ndarray:
+def _check_dirs(path, name: str, w, linenos=None, empty=None) -> np.ndarray:
+    """*w* as float64 (N, 3) unit vectors; rows at or below the horizon are an error unless
+    *empty* (N,) marks them as rows without a value (the caller drops those)."""
     def row(k):
         return f"line {linenos[k]}" if linenos is not None else f"row {k}"
 
@@ -127,9 +133,9 @@ def _check_dirs(path, name: str, w, linenos=None) -> np.ndarray:
         raise FileFormatError(path, f"{name} must have shape (N, 3), got {w.shape}")
     if not np.issubdtype(w.dtype, np.number) or np.iscomplexobj(w):
         raise FileFormatError(path, f"{name} must be real numbers, got dtype {w.dtype}")
-    w = w.astype(np.float64)
-    bad = ~np.isfinite(w).all(axis=1)
-    if bad.any():
+    w = w.astype(np.float64, copy=False)
+    bad = None if np.isfinite(w).all() else ~np.isfinite(w).all(axis=1)  # the row test only on failure
+    if bad is not None:
         raise FileFormatError(path, f"{name} {row(int(np.flatnonzero(bad)[0]))}: NaN or inf "
                                     f"({int(bad.sum())} rows)")
     norm = np.sqrt(np.einsum("ij,ij->i", w, w))
@@ -139,6 +145,8 @@ def _check_dirs(path, name: str, w, linenos=None) -> np.ndarray:
         raise FileFormatError(path, f"{name} {row(k)}: not a unit vector (length {norm[k]:.6g}; "
                                     f"{int(off.sum())} such rows)")
     below = w[:, 2] <= 0
+    if empty is not None:
+        below &= ~empty
     if below.any():
         k = int(np.flatnonzero(below)[0])
         raise FileFormatError(path, f"{name} {row(k)}: at or below the horizon (z = {w[k, 2]:.6g}; "
@@ -151,18 +159,24 @@ def make_samples(path, wi, wo, f, weight=None, linenos=None) -> SampleSet:
 
     ``linenos`` (CSV) maps rows to file lines for the messages.
     """
-    wi = _check_dirs(path, "wi", wi, linenos)
-    wo = _check_dirs(path, "wo", wo, linenos)
+    wi, wo, f = np.asarray(wi), np.asarray(wo), np.asarray(f)
+    for name, w in (("wi", wi), ("wo", wo)):
+        if w.ndim != 2 or w.shape[1] != 3:
+            raise FileFormatError(path, f"{name} must have shape (N, 3), got {w.shape}")
     n = wi.shape[0]
-    if n == 0:
-        raise FileFormatError(path, "no samples")
     if wo.shape[0] != n:
         raise FileFormatError(path, f"wi has {n} rows but wo has {wo.shape[0]}")
-    f = np.asarray(f)
     if f.shape not in ((n,), (n, 3)):
         raise FileFormatError(path, f"f must have shape ({n},) or ({n}, 3), got {f.shape}")
     if not np.issubdtype(f.dtype, np.number) or np.iscomplexobj(f):
         raise FileFormatError(path, f"f must be real numbers, got dtype {f.dtype}")
+    fv = f.reshape(n, -1)
+    with np.errstate(invalid="ignore"):  # no usable value in any channel (column by column: fast)
+        empty = ~np.logical_or.reduce([(col > 0) & (col < np.inf) for col in fv.T])
+    wi = _check_dirs(path, "wi", wi, linenos, empty)
+    wo = _check_dirs(path, "wo", wo, linenos, empty)
+    if n == 0:
+        raise FileFormatError(path, "no samples")
     if weight is not None:
         weight = np.asarray(weight)
         if weight.shape != (n,) or not np.issubdtype(weight.dtype, np.number):
@@ -172,7 +186,17 @@ def make_samples(path, wi, wo, f, weight=None, linenos=None) -> SampleSet:
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise FileFormatError(path, f"weight row {k}: {weight[k]!r} (weights must be finite and >= 0)")
-    return SampleSet(wi, wo, f.astype(np.float64), weight=weight)
+    drop = empty & ((wi[:, 2] <= 0) | (wo[:, 2] <= 0))
+    n_drop = int(np.count_nonzero(drop))
+    if n_drop:
+        keep = ~drop
+        if not keep.any():
+            raise FileFormatError(path, f"no samples above the horizon (all {n} rows are at or below it)")
+        rows = np.flatnonzero(keep)  # row gathers: np.take is faster than boolean indexing
+        wi, wo, f = (np.take(a, rows, axis=0) for a in (wi, wo, f))
+        weight = None if weight is None else weight[rows]
+    return SampleSet(wi, wo, f.astype(np.float64), weight=weight,
+                     meta={"below_horizon_dropped": n_drop} if n_drop else {})
 
 
 # -- npz --------------------------------------------------------------------------------

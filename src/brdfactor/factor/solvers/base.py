@@ -95,12 +95,16 @@ class Solver:
         ``(problem, data, make_reg, *, tol, progress) -> (X, SolveResult)``.
     progress_total : callable(problem, data) -> int
         Units of work that ``solve`` reports to its progress bar.
+    takes_normal_equations : bool
+        ``solve`` accepts ``ne=``, the data's accumulated normal equations
+        (:class:`~brdfactor.factor.system.NormalEquations`), instead of a pass of its own.
     """
 
     name: str
     description: str
     solve: SolveFunction
     progress_total: Callable = _per_channel
+    takes_normal_equations: bool = False
 
 
 #: name -> :class:`Solver`, discovered from the modules of this package

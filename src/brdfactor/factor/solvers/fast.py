@@ -87,11 +87,14 @@ def pcg_block(matvec, B: np.ndarray, psolve, X0: np.ndarray, tol: float, maxiter
     return X, its, res
 
 
-def solve_normal(ne, reg, *, tol: float = 1e-10, maxiter: int = 60, overwrite: bool = False):
+def solve_normal(ne, reg, *, tol: float = 1e-10, maxiter: int = 60, overwrite: bool = False,
+                 factor_sink: list | None = None):
     """Solve the normal equations *ne* (:class:`NormalEquations`) with regulariser *reg*.
 
     Returns ``X (n, 3), SolveResult``. With ``overwrite`` the Gram in *ne* is reused
-    as the system matrix (saves its memory; *ne* is then spent).
+    as the system matrix (saves its memory; *ne* is then spent). *factor_sink*: a list
+    that receives the preconditioner, ``psolve`` (the Cholesky solve of this system),
+    for :func:`solve_nearby`.
     """
     t0 = time.perf_counter()
     H = ne.G if overwrite else ne.G.copy()
@@ -124,9 +127,11 @@ def solve_normal(ne, reg, *, tol: float = 1e-10, maxiter: int = 60, overwrite: b
         X0 = psolve(ne.r)
         X, its, res = pcg_block(matvec, ne.r, psolve, X0, tol, maxiter if dtype == np.float64 else 25)
         its = its + 1  # the initial direct solve counts as one iteration
-        del fac
         if np.all(res <= tol * 10):
+            if factor_sink is not None:
+                factor_sink.append(psolve)
             break
+        del fac, psolve
         info["fallback"].append(f"PCG with the {np.dtype(dtype).name} factor stalled")
     if X is None:
         raise FitError("the normal equations are not positive definite (no data and λ = 0?)")
@@ -153,17 +158,63 @@ def solve_normal(ne, reg, *, tol: float = 1e-10, maxiter: int = 60, overwrite: b
     return X, result
 
 
-def solve(problem, data, make_reg, *, tol: float = 1e-10, x0=None, progress=None, chunk: int = CHUNK):
+def solve_nearby(ne, reg, psolve, X0, *, tol: float = 1e-10, maxiter: int = 200):
+    r"""Solve the normal equations *ne* with regulariser *reg* by PCG, preconditioned by
+    *psolve*, the Cholesky solve of a nearby system (:func:`solve_normal`'s
+    ``factor_sink``): a held-out refit on 10/11 of a fit's rows has
+    :math:`H_{train} \approx H_{full}`, so a few O(n²) iterations replace a second
+    O(n³) factorization. Spends *ne* (its Gram becomes the system matrix).
+    Returns ``X (n, 3), SolveResult``."""
+    t0 = time.perf_counter()
+    H = ne.G
+    reg.add_to_dense(H)
+    corr = ne.corr
+
+    def matvec(X):
+        Y = H @ X
+        for ch in range(X.shape[1]):
+            if corr[ch] is not None:
+                Y[:, ch] += corr[ch] @ X[:, ch]
+        return Y
+
+    X, its, res = pcg_block(matvec, ne.r, psolve, X0, tol, maxiter)
+    conv = res <= tol * 10
+    info = {"unknowns": H.shape[0], "preconditioner": "the Cholesky factor of a nearby system"}
+    if not np.all(conv):  # far from the preconditioner's system after all: factor this one
+        info["fallback"] = ["PCG with the nearby factor stalled"]
+        ne.G = H
+        reg_zero = _NoRegulariser()
+        X, result = solve_normal(ne, reg_zero, tol=tol, overwrite=True)
+        result.info.update(info)
+        return X, result
+    return X, SolveResult(NAME, its.tolist(), res.tolist(), conv.tolist(), time.perf_counter() - t0, info)
+
+
+class _NoRegulariser:
+    """A regulariser already added to the matrix."""
+
+    @staticmethod
+    def add_to_dense(H):
+        return None
+
+
+def solve(problem, data, make_reg, *, tol: float = 1e-10, x0=None, progress=None, chunk: int = CHUNK,
+          ne=None, factor_sink: list | None = None):
     """Fit *data* on *problem*: accumulate, factor, solve (see the module doc).
 
-    ``x0`` is unused (a direct method). Returns ``X (n, 3), SolveResult``.
+    ``x0`` is unused (a direct method). *ne*: the :class:`NormalEquations` of *data*
+    when already accumulated (they are spent: the Gram becomes the system matrix).
+    Returns ``X (n, 3), SolveResult``.
     """
     t0 = time.perf_counter()
-    ne = normal_equations(problem, data, chunk=chunk, progress=progress)
+    if ne is None:
+        ne = normal_equations(problem, data, chunk=chunk, progress=progress)
+    elif progress is not None:
+        progress.update(len(data))
     t_acc = time.perf_counter() - t0
     observed = observed_unknowns(ne)
     reg = make_reg(problem)
-    X, result = solve_normal(ne, reg, tol=tol, overwrite=True)
+    X, result = solve_normal(ne, reg, tol=tol, overwrite=True, factor_sink=factor_sink)
     result.info["accumulate_s"] = t_acc
     result.observed = observed
     result.time_s = time.perf_counter() - t0
@@ -171,4 +222,4 @@ def solve(problem, data, make_reg, *, tol: float = 1e-10, x0=None, progress=None
 
 
 SOLVERS = (Solver(NAME, "streamed normal equations, one dense Cholesky for three channels (default)",
-                  solve, lambda problem, data: len(data)),)
+                  solve, lambda problem, data: len(data), takes_normal_equations=True),)

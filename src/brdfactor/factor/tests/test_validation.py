@@ -143,3 +143,50 @@ def test_held_out_validation_is_an_independent_refit_without_the_held_out_rows()
     assert val["float"]["count"] == mine["count"]
     np.testing.assert_allclose(val["float"]["rel_rms"], mine["rel_rms"], rtol=1e-6)
     assert val["float"]["rel_rms"] > 0.01
+
+
+def test_the_fit_and_its_held_out_refit_share_one_pass_and_agree_with_two(monkeypatch):
+    """The one-pass path (normal equations of the held-out rows and of the rest summed for
+    the fit; the refit by PCG preconditioned with the fit's Cholesky factor) gives the model
+    and the held-out errors of two separate passes and factorizations."""
+    from brdfactor.directions import sample_pairs
+    from brdfactor.factor import fit as fitmod
+    from brdfactor.formats.scattered import ScatteredSource
+
+    wi, wo = sample_pairs(60_000, seed=8)
+    src = ScatteredSource(SampleSet(wi, wo, Blinn().eval(wi, wo)), "big set", reciprocal=False)
+    opts = dict(layout="pqp", resolution=8, lam=0.1, validation=4000, progress=False)
+    one = fit(src, **opts)
+    assert "held-out measurements" in one.report.errors["validation"]["kind"]
+    monkeypatch.setattr(fitmod, "SPLIT_MAX", 0)  # the two-pass path
+    two = fit(src, **opts)
+    for a, b in zip(one.textures, two.textures):
+        np.testing.assert_allclose(a, b, rtol=TOL["solver_agree"])
+    for q in ("float", "8bit"):
+        va, vb = one.report.errors["validation"][q], two.report.errors["validation"][q]
+        assert va["count"] == vb["count"]
+        np.testing.assert_allclose(va["rel_rms"], vb["rel_rms"], rtol=TOL["solver_agree"])
+
+
+def test_normal_equations_of_disjoint_row_sets_add_up():
+    """G, r and the weights of rows A plus those of rows B are those of A ∪ B (masked
+    values included: their per-channel corrections add too)."""
+    from brdfactor.directions import sample_pairs
+    from brdfactor.factor.system import Problem, Samples, normal_equations
+
+    rng = np.random.default_rng(1)
+    wi, wo = sample_pairs(3000, seed=9)
+    c = np.ones((3000, 3))
+    c[rng.choice(3000, 200, replace=False), 1] = 0.0  # masked in one channel: corrections
+    data = Samples(wi, wo, rng.normal(size=(3000, 3)), c)
+    prob = Problem.make("pqp", "parabolic", 6)
+    mask = rng.random(3000) < 0.3
+    whole = normal_equations(prob, data)
+    parts = normal_equations(prob, data, rows=mask) + normal_equations(prob, data, rows=~mask)
+    np.testing.assert_allclose(parts.G, whole.G, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(parts.r, whole.r, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(parts.weight, whole.weight, rtol=1e-12)
+    assert parts.n_samples == whole.n_samples
+    assert parts.corr[1] is None and whole.corr[1] is None  # rows valid in channels 0 and 2 only
+    for ch in (0, 2):
+        np.testing.assert_allclose(parts.corr[ch].toarray(), whole.corr[ch].toarray(), rtol=1e-12, atol=1e-9)

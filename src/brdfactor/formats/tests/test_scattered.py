@@ -79,6 +79,28 @@ def test_npz_validation(tmp_path, change, problem):
         scattered.read_npz(path)
 
 
+def test_empty_rows_below_the_horizon_are_dropped_and_counted(tmp_path):
+    """A grid evaluated with ``brdfactor eval`` (``directions merl``) has rows below the
+    horizon with value 0: no measurement, dropped and counted; a row below the horizon
+    that carries a value is still an error."""
+    wi, wo, f = _data()
+    wo[[4, 9], 2] *= -1
+    f[[4, 9]] = 0.0
+    f[9, 1] = np.nan
+    w = np.arange(50.0)
+    np.savez(tmp_path / "grid.npz", wi=wi, wo=wo, f=f, weight=w)
+    src = scattered.read_npz(tmp_path / "grid.npz")
+    keep = np.setdiff1d(np.arange(50), [4, 9])
+    s = src.samples()
+    assert len(s) == 48 and s.meta["below_horizon_dropped"] == 2
+    np.testing.assert_array_equal(s.wo, wo[keep])
+    np.testing.assert_array_equal(s.weight, w[keep])
+    f[4, 2] = 0.1  # a value below the horizon: an error naming the row
+    np.savez(tmp_path / "bad.npz", wi=wi, wo=wo, f=f)
+    with pytest.raises(FileFormatError, match="wo row 4: at or below the horizon"):
+        scattered.read_npz(tmp_path / "bad.npz")
+
+
 def test_writer_validates_and_is_atomic(tmp_path):
     wi, wo, f = _data(5)
     path = tmp_path / "w.npz"
