@@ -1,7 +1,9 @@
 """``brdfactor demo``: the whole pipeline on the default material, in one command.
 
-Fits the anisotropic satin (the 2001 paper's analytic material) to α·p(ωi)·q(h)·p(ωo),
-renders it on the built-in Newell teapot (``teapot``: the mesh registry's default,
+Fits the anisotropic satin (the 2001 paper's analytic material) with ``fit --auto``: the
+representation of least held-out error within the default budget of 6,204 bytes (for the
+satin a sum of two α·p(ωi)·q(h)·p(ωo) products; ``--model pqp`` fits the 2001 paper's single
+product with 32² maps instead), renders it on the built-in Newell teapot (``teapot``: the mesh registry's default,
 res=16, 16,256 triangles, the same mesh as ``brdfactor render --mesh teapot``) under
 three lights in real time (wgpu), framed and exposed automatically (as ``render``'s
 ``--camera auto:25,22`` and ``--exposure auto``), shades the exact BRDF on the same
@@ -31,6 +33,8 @@ import brdfactor
 
 from .._io import atomic_path, write_text_atomic
 from .._optional import require
+from ..errors import InputError
+from ..factor.auto import DEFAULT_BUDGET, candidate_table, candidates
 from ..factor.config import FitConfig, cli_options
 from ..factor.io import save
 from ..plot.factors import plot_factor_maps, save_texture_pngs
@@ -44,13 +48,14 @@ from ..render.reference import raytrace_sphere_gbuffer, shade_gbuffer
 from ..render.renderer import Renderer
 from ..render.scene import auto_exposure, tonemap
 from ._options import check_writable_folder, one_line_errors, parse_exposure, parse_size
+from .fit import parse_budget
 from .render import parse_camera, parse_light
 
 EXAMPLES = """\
 examples:
-  brdfactor demo                                   # satin on the teapot, into out/demo/
-  brdfactor demo -o out/ggx --material ggx:alpha=0.2 --mesh venus
-  brdfactor demo --resolution 64 --lam 0.01 --size 800x640 --no-progress
+  brdfactor demo                                   # satin (fit --auto) on the teapot, into out/demo/
+  brdfactor demo -o out/ggx --material ggx:alpha=0.2 --mesh venus --budget 3000
+  brdfactor demo --model pqp --resolution 64 --lam 0.01 --size 800x640 --no-progress
 """
 
 
@@ -66,8 +71,13 @@ def register(sub):
                    help="mesh spec (default: teapot, the built-in Newell teapot at the registry's default "
                         "res=16, 16,256 triangles, as in brdfactor render --mesh teapot)")
     p.add_argument("--size", default="1280x1024", metavar="WxH", help="image size (default 1280x1024)")
-    p.add_argument("--resolution", default="32", help="texture resolution (default 32)")
-    p.add_argument("--lam", default="0.1", help="smoothness λ, or auto (default 0.1)")
+    p.add_argument("--model", choices=MODELS, default="auto",
+                   help="auto (default): fit --auto within --budget; pqp: the 2001 paper's α·p·q·p product "
+                        "with --resolution and --lam")
+    p.add_argument("--budget", default=None, metavar="BYTES",
+                   help=f"8-bit storage of the auto model (default {DEFAULT_BUDGET}, the paper's 2×32×32 maps)")
+    p.add_argument("--resolution", default=None, help="texture resolution of --model pqp (default 32)")
+    p.add_argument("--lam", default=None, help="smoothness λ of --model pqp, or auto (default 0.1)")
     p.add_argument("--samples", default=None, help="fit samples (default: the fit's default)")
     p.add_argument("--exposure", default="auto", metavar="auto|X",
                    help="exposure of both images (default auto: from the factored render's radiance)")
@@ -77,6 +87,10 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+#: the fits the demo offers (--model)
+MODELS = ("auto", "pqp")
+#: --model pqp: the 2001 paper's maps
+PQP_DEFAULTS = {"resolution": "32", "lam": "0.1"}
 #: the demo's mesh: the registry default of the built-in teapot
 DEMO_MESH = "teapot"
 #: three lights: a warm key, a cool fill and a rim (directions toward the lights)
@@ -87,14 +101,14 @@ DEMO_CAMERA = "auto:25,22"
 DEMO_ENV = "sky"
 
 
-def _comparison_figure(path, exact, test, diff, metrics, title):
+def _comparison_figure(path, exact, test, diff, metrics, title, layout="pqp"):
     matplotlib = require("matplotlib", "the demo's comparison figure")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.6))
     for ax, img, name in zip(axes, (exact, test, diff),
-                             ("exact BRDF (CPU reference)", "factored α·p·q·p (GPU, 8-bit maps)",
+                             ("exact BRDF (CPU reference)", f"factored {layout} (GPU, 8-bit maps)",
                               "ꟻLIP error (0 … 1)")):
         ax.imshow(np.clip(img, 0, 1))
         ax.set_title(name, fontsize=10)
@@ -108,8 +122,17 @@ def _comparison_figure(path, exact, test, diff, metrics, title):
 
 
 def _config(args) -> FitConfig:
-    """The fit's options (--resolution, --lam, --samples), parsed and checked by FitConfig."""
-    given = {"resolution": args.resolution, "lam": args.lam, "samples": args.samples}
+    """The fit's options (--resolution, --lam for pqp; --samples), parsed and checked by FitConfig;
+    with ``--model auto`` the options it chooses are an error, and --budget is checked."""
+    pqp_given = [f"--{k}" for k in PQP_DEFAULTS if getattr(args, k) is not None]
+    if args.model == "auto" and pqp_given:
+        raise InputError(f"--model auto chooses the resolutions and λ; drop {', '.join(pqp_given)} or add --model pqp")
+    if args.model == "pqp" and args.budget is not None:
+        raise InputError("--budget is the storage limit of --model auto; drop it with --model pqp")
+    args.budget_bytes = DEFAULT_BUDGET if args.budget is None else parse_budget(args.budget)
+    given = {"samples": args.samples}
+    if args.model == "pqp":
+        given.update({k: v if getattr(args, k) is None else getattr(args, k) for k, v in PQP_DEFAULTS.items()})
     parsed = {f.name: meta["parse"](str(given[f.name])) for f, meta in cli_options()
               if f.name in given and given[f.name] is not None}
     return FitConfig(**parsed)
@@ -124,6 +147,8 @@ def _prepare(args) -> tuple:
     parse_camera(DEMO_CAMERA, w, h)
     source = brdfactor.open_source(args.material)
     config = _config(args)
+    if args.model == "auto":
+        candidates(bool(source.isotropic), args.budget_bytes)  # a budget below every model: before any work
     use_gpu = not args.cpu and gpu.available()
     mesh = get_mesh(args.mesh) if use_gpu else None
     return out, source, config, (w, h), exposure, mesh
@@ -134,16 +159,22 @@ def run(args) -> int:
     out, source, config, (w, h), exposure, mesh = _prepare(args)
     out.mkdir(parents=True, exist_ok=True)
     res, lam = config.resolution, config.lam
-    res_text = f"{res}×{res}" if isinstance(res, int) else str(res)
-    print(f"[1/4] fitting {source.name} to α·p(ωi)·q(h)·p(ωo), {res_text} parabolic maps, λ = {lam}")
     t0 = time.perf_counter()
-    fac = brdfactor.fit(source, config, progress=not args.no_progress)
+    if args.model == "auto":
+        print(f"[1/4] fitting {source.name} with fit --auto: the model of least held-out error within "
+              f"{args.budget_bytes:,} bytes")
+        fac = brdfactor.fit_auto(source, config, budget=args.budget_bytes, progress=not args.no_progress)
+        print(candidate_table(fac.meta["auto"]))
+    else:
+        res_text = f"{res}×{res}" if isinstance(res, int) else str(res)
+        print(f"[1/4] fitting {source.name} to α·p(ωi)·q(h)·p(ωo), {res_text} parabolic maps, λ = {lam}")
+        fac = brdfactor.fit(source, config, progress=not args.no_progress)
     t_fit = time.perf_counter() - t0
     stem = source.name.replace(":", "_").replace("/", "_")
     save(fac, out / f"{stem}.bfac")
 
     print("[2/4] drawing the factor maps")
-    plot_factor_maps(fac, out / "factors.png", title=f"{source.name}: f ≈ α·p(ωi)·q(h)·p(ωo)")
+    plot_factor_maps(fac, out / "factors.png", title=f"{source.name}: f ≈ {fac.formula()}")
     save_texture_pngs(fac, out)
 
     camera = parse_camera(DEMO_CAMERA, w, h, mesh if mesh is not None else get_mesh("sphere"))
@@ -157,10 +188,11 @@ def run(args) -> int:
     ex_hdr, ex = shade_gbuffer(gb, camera, lights, source, exposure, progress=not args.no_progress)
     t_exact = time.perf_counter() - t0
     metrics = compare(ex, test, ex_hdr, test_hdr, gb.mask)
-    _write_images(out, ex, test, metrics, source.name)
+    _write_images(out, ex, test, metrics, source.name, fac.layout.name)
     env_info = _render_env(renderer, mesh, fac, camera, gb, out / "render_env.png")
     summary = {
-        "material": args.material, "layout": fac.layout.name, "resolution": res,
+        "material": args.material, "model": args.model, "layout": fac.layout.name,
+        "resolutions": [list(t.shape[:2]) for t in fac.textures], "auto": fac.meta.get("auto"),
         "mesh": where, "exposure": exposure, "exposure_mode": "auto" if args.exposure == "auto" else "fixed",
         "lam": fac.meta.get("lam", lam), "alpha": (fac.alphas[0] if len(fac.alphas) == 1 else fac.alphas).tolist(),
         "kd": fac.kd.tolist(),
@@ -214,14 +246,14 @@ def _render_env(renderer, mesh, fac, camera, gb, path: Path) -> dict:
     return {"env": DEMO_ENV, "render": where, "exposure": e, "seconds": time.perf_counter() - t0}
 
 
-def _write_images(out: Path, ex, test, metrics: dict, title: str):
+def _write_images(out: Path, ex, test, metrics: dict, title: str, layout: str):
     """render.png, exact.png, difference.png (ꟻLIP map) and comparison.png."""
     diff = heatmap(flip(ex, test)[1], vmax=1.0)
     write_png(out / "render.png", test)
     write_png(out / "exact.png", ex)
     write_png(out / "difference.png", diff)
     _comparison_figure(out / "comparison.png", ex, test, diff / 255.0 if diff.dtype == np.uint8 else diff,
-                       metrics, title)
+                       metrics, title, layout)
 
 
 def _pick(d, *keys):
@@ -243,9 +275,9 @@ def _print_summary(args, source, fac, summary: dict, metrics: dict, out: Path, s
     w, h = summary["size"]
     print()
     print(f"  material       {source.name} ({args.material})")
-    r = summary["resolution"]
-    print(f"  factorization  α·p·q·p, 2 maps {f'{r}×{r}' if isinstance(r, int) else r}, "
-          f"{fac.storage_bytes(8):,} bytes at 8 bit, {fac.formula()}, α = {np.array2string(fac.alphas, precision=4)}")
+    sizes = " ".join(f"{h_}×{w_}" for h_, w_ in summary["resolutions"])
+    print(f"  factorization  {fac.formula()}: layout {fac.layout.name}, maps {sizes}, "
+          f"{fac.storage_bytes(8):,} bytes at 8 bit, α = {np.array2string(fac.alphas, precision=4)}")
     print(f"  fit            {t_fit:.2f} s" + (f", validation (8-bit maps): relative RMS {rel:.3f}, "
                                                 f"log RMSE {logr:.3f}" if rel is not None else ""))
     print(f"  render         {summary['render']}, {w}×{h}, exposure {summary['exposure']:.3g}"
@@ -254,6 +286,7 @@ def _print_summary(args, source, fac, summary: dict, metrics: dict, out: Path, s
           f"(covered pixels)")
     env = summary["environment"]
     print(f"  environment    {env['env']}, {env['render']}, {env['seconds']:.1f} s (render_env.png)")
-    print(f"  wrote          {out}/: {stem}.bfac factors.png p.png q.png render.png exact.png "
+    maps = " ".join(f"{nm}.png" for nm in fac.layout.texture_names)
+    print(f"  wrote          {out}/: {stem}.bfac factors.png {maps} render.png exact.png "
           f"difference.png comparison.png render_env.png summary.json")
     print(f"  total          {summary['total_seconds']:.1f} s")

@@ -28,7 +28,7 @@ from ..base.source import SampleSet, eval_chunked, is_scattered
 from ..directions.sampling import sample_pairs
 from ..errors import InputError
 from .config import FitConfig
-from .fit import fit
+from .fit import fit, is_sum
 from .layouts import get_layout
 from .maps import get_map
 from .metrics import errors as error_metrics
@@ -41,6 +41,8 @@ DEFAULT_BUDGET = 2 * 32 * 32 * 3 + 12 + 2 * LOG8_PARAM_BYTES
 SELECT_PAIRS, SELECT_TRAIN = 40_000, 0.8
 #: Levenberg–Marquardt steps of the candidates (ranking them needs fewer than the final fit)
 SELECT_STEPS = 8
+#: the winner's refit starts from its selection fit (kd or sums), with at most this many LM steps
+WARM_START, REFIT_STEPS = True, 8
 #: candidates fitted at once (each solve is mostly compiled code that releases the GIL)
 THREADS = 2
 #: the most texels of a polar (1-D) texture (more does not lower the held-out error)
@@ -196,11 +198,14 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
     elif samples is None and config.samples:
         select_pairs = min(int(select_pairs), int(config.samples))
     train, held = _selection_sets(src, config.seed, progress, int(select_pairs))
+    models = {}
+
     def one(cand):
         t0 = time.perf_counter()
         m = fit(src, config.replace(validation=0, cv=None, samples=None, steps=min(config.steps, SELECT_STEPS),
                                     **cand.options), samples=train, progress=False)
         e = _score(m, held)
+        models[cand.label] = m
         return {"label": cand.label, "options": cand.options, "storage_bytes": m.storage_bytes(8),
                 "log_rmse": e["log_rmse"], "rel_rms": e["rel_rms"], "rel_rms_trim": e["rel_rms_trim"],
                 "time_s": time.perf_counter() - t0}
@@ -212,7 +217,11 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
             rows.append(row)
             bar.update(1)
     win = min(range(len(rows)), key=lambda i: rows[i]["log_rmse"])
-    fac = fit(src, config.replace(**cands[win].options), samples=samples, progress=progress)
+    final = config.replace(**cands[win].options)
+    warm = is_sum(final) and WARM_START
+    if warm:  # LM from the selection's solution: fewer steps than from the homomorphic start
+        final = final.replace(steps=min(final.steps, REFIT_STEPS))
+    fac = fit(src, final, samples=samples, progress=progress, start=models[rows[win]["label"]] if warm else None)
     ranked = sorted(rows, key=lambda r: r["log_rmse"])
     runner = ranked[1] if len(ranked) > 1 else None
     why = (f"{rows[win]['label']}: least held-out log RMSE ({rows[win]['log_rmse']:.4g}, 8-bit) of {len(rows)} "

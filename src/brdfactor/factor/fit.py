@@ -114,8 +114,10 @@ class _Builder:
 
     def __call__(self, problem, X, observed, meta=None, kd=None) -> FactoredBRDF:
         if isinstance(X, list):
-            return build_sum_model(problem, X, observed, kd, meta=meta, name=self.name,
-                                   interpolation=self.interpolation)
+            fac = build_sum_model(problem, X, observed, kd, meta=meta, name=self.name,
+                                  interpolation=self.interpolation)
+            fac._solution = [np.array(x, dtype=np.float64) for x in X]  # for term_unknowns (not saved)
+            return fac
         return build_model(problem, X, observed, meta=meta, name=self.name, interpolation=self.interpolation)
 
 
@@ -169,10 +171,29 @@ def is_sum(config: FitConfig) -> bool:
 KD_START = 0.5
 
 
-def solve_terms(problem, data: FitData, config: FitConfig, lam: float, progress: bool = True):
+def term_unknowns(fac: FactoredBRDF, problem) -> list:
+    """The unknowns ``X`` (one ``(n_k, 3)`` per term of ``problem.terms()``: log texels, then
+    log α_k) that :func:`build_sum_model` turns into *fac* — a starting point for
+    :func:`solve_terms` (texels that no data reached come back clipped)."""
+    if fac.layout.name != problem.layout.name or [list(t.shape[:2]) for t in fac.textures] != \
+            [list(s) for s in problem.sizes] or [m.spec() for m in fac.maps] != [m.spec() for m in problem.maps]:
+        raise InputError(f"the starting model {fac.name!r} is not of this fit's layout, maps and resolutions")
+    solution = getattr(fac, "_solution", None)
+    if solution is not None:  # the unknowns themselves: unobserved texels unclipped (smooth)
+        return [x.copy() for x in solution]
+    X = []
+    for k, alpha in enumerate(fac.alphas):
+        logs = [np.log(np.maximum(fac.textures[t], 1e-300)).reshape(-1, 3) for t in problem.layout.term_textures(k)]
+        X.append(np.vstack(logs + [np.log(np.maximum(np.asarray(alpha, dtype=np.float64), 1e-300))[None]]))
+    return X
+
+
+def solve_terms(problem, data: FitData, config: FitConfig, lam: float, progress: bool = True, start=None):
     r"""The fit of :math:`k_d + \sum_k P_k` (:mod:`brdfactor.factor.sumfit`): homomorphic solves
-    of each term for the starting point, then Levenberg–Marquardt. Never worse on the fit
-    objective than the first term's product alone (kept if the joint fit does not beat it).
+    of each term for the starting point (or the unknowns of *start*, a model of the same
+    layout fitted before, e.g. on the held-out selection's pairs: :mod:`.auto`), then
+    Levenberg–Marquardt. Never worse on the fit objective than the first term's product
+    alone (kept if the joint fit does not beat it).
     Returns ``(X list, kd (3,), SolveResult, observed list)``."""
     t0 = time.perf_counter()
     terms = problem.terms()
@@ -185,7 +206,11 @@ def solve_terms(problem, data: FitData, config: FitConfig, lam: float, progress:
     f = np.exp(data.samples.b)
     kd0 = np.array([KD_START * np.quantile(f[data.samples.c[:, ch] > 0, ch], 0.02) for ch in range(3)]) \
         if config.kd else np.zeros(3)
-    X0 = initial_terms(terms, data.samples, linear, kd0 if config.kd else None)
+    if start is not None:
+        X0 = term_unknowns(start, problem)
+        kd0 = np.asarray(start.kd, dtype=np.float64) if config.kd else kd0
+    else:
+        X0 = initial_terms(terms, data.samples, linear, kd0 if config.kd else None)
     with progress_bar(progress, 3, f"fitting {'kd + ' if config.kd else ''}{problem.layout.n_terms} term(s) "
                                    "(Levenberg-Marquardt, per channel)") as bar:
         res = fit_sum(terms, data.samples, regs, X0, kd0, steps=config.steps, use_kd=config.kd, seed=config.seed,
@@ -200,7 +225,8 @@ def solve_terms(problem, data: FitData, config: FitConfig, lam: float, progress:
             X, kd = [plain], np.zeros(3)
     observed = [observed_unknowns(rows_matrix(*taps(p, data.samples.wi, data.samples.wo), p.n_unknowns),
                                   data.samples.c) for p in terms]
-    info = {"levenberg_marquardt": res.to_dict(), "kd_start": kd0.tolist(), "fell_back_to_product": bool(fallback)}
+    info = {"levenberg_marquardt": res.to_dict(), "kd_start": kd0.tolist(), "fell_back_to_product": bool(fallback),
+            "start": "the homomorphic terms" if start is None else f"the model {start.name!r}"}
     result = SolveResult(f"{config.solver}+lm", [int(a) for a in res.steps], [float(o[-1]) for o in res.objective],
                          [True] * 3, time.perf_counter() - t0, info)
     return X, kd, result, observed
@@ -316,7 +342,7 @@ def _config(config, overrides: dict, samples) -> FitConfig:
     return config.replace(**overrides) if overrides else config
 
 
-def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool = True,
+def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool = True, start=None,
         **overrides) -> FactoredBRDF:
     r"""Factor a BRDF into positive texture maps (McCool, Ang & Ahmad 2001).
 
@@ -336,6 +362,9 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
         ``config.samples`` (random pairs).
     progress : bool
         tqdm bars on the long steps.
+    start : FactoredBRDF, optional
+        For a fit with kd or a sum of products: the Levenberg–Marquardt start, a model of
+        the same layout, maps and resolutions (instead of the homomorphic terms).
     **overrides
         Any :class:`FitConfig` field (``layout="hd"``, ``lam="auto"``, ...), replacing
         the one of *config*: today's keyword calls keep working.
@@ -385,7 +414,7 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     t0 = time.perf_counter()
     kd, observed, split = None, None, None
     if is_sum(config):
-        X, kd, result, observed = solve_terms(problem, data, config, lam, progress)
+        X, kd, result, observed = solve_terms(problem, data, config, lam, progress, start)
         refine_s = None
     else:
         split = None

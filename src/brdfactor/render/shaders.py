@@ -29,7 +29,7 @@ With ``log8`` textures (``encoding="log8"``) the lookups filter 8-bit codes *u* 
 FactoredBRDF.
 
 Bindings of a material (bind group ``group``, default 1): ``binding 0`` the sampler,
-``binding 1 + k`` texture *k* of the layout (``texture_2d<f32>``), ``binding 8`` the
+``binding 1 + k`` texture *k* of the layout (``texture_2d<f32>``), ``binding 16`` the
 uniform ``BrdfMaterial`` (:data:`MATERIAL_STRUCT`: α per term, kd and the log8 constants), unless
 they are baked in as constants (exported shaders, :mod:`brdfactor.render.export`).
 """
@@ -49,9 +49,9 @@ from .ibl.shading import env_wgsl
 from .materials import LambertMaterial, TabulatedMaterial
 
 #: binding of the material uniform (α) inside the material's bind group
-ALPHA_BINDING = 8
-#: most textures a layout may have (bindings 1..7)
-MAX_TEXTURES = 7
+ALPHA_BINDING = 16
+#: most textures a layout may have (bindings 1..9: three terms of three textures, e.g. pqpd+pqpd+pqpd)
+MAX_TEXTURES = 9
 #: the material uniform of factored materials: α and the log8 biases of each term, kd,
 #: and the log8 decode span of each texture (unused by linear encodings);
 #: :data:`MATERIAL_UNIFORM_BYTES` long, its vec4 rows at :data:`UNIFORM_ROWS`

@@ -46,16 +46,22 @@ def test_a_budget_below_the_smallest_model_is_an_error():
         candidates(True, 100)
 
 
-def test_auto_keeps_the_least_held_out_error_and_refits_it():
+def test_auto_keeps_the_least_held_out_error_and_refits_it(monkeypatch):
+    from brdfactor.factor import auto as automod
+
     src = open_source("ggx:alpha=0.25")
     cfg = FitConfig(samples=4000, validation=2000, seed=2, steps=8)
+    warm = auto_fit(src, cfg, budget=900, select_pairs=4000, progress=False)
+    assert warm.kd.any() and "the model" in warm.meta["solve"]["info"]["start"]  # LM from the selection fit
+    monkeypatch.setattr(automod, "WARM_START", False)
     fac = auto_fit(src, cfg, budget=900, select_pairs=4000, progress=False)
+    assert fac.meta["auto"]["selected"] == warm.meta["auto"]["selected"]
     auto = fac.meta["auto"]
     rows = auto["candidates"]
     best = min(rows, key=lambda r: r["log_rmse"])
     assert auto["selected"] == best["label"] and best["label"] in auto["why"]
     assert fac.storage_bytes(8) <= 900
-    # the model is exactly that candidate refitted with the final options
+    # without the warm start, the model is exactly that candidate refitted with the final options
     again = fit(src, cfg.replace(**best["options"]), progress=False)
     wi = np.array([[0.3, 0.1, 0.948683], [0.0, 0.6, 0.8]])
     wo = np.array([[-0.2, 0.2, 0.959166], [0.5, 0.0, 0.866025]])
@@ -76,3 +82,24 @@ def test_cli_auto(tmp_path, capsys):
         assert main(["fit", "ggx:alpha=0.3", "-o", str(tmp_path / "b.bfac"), "--no-progress", *bad]) == 2
         assert msg in capsys.readouterr().err
         assert not (tmp_path / "b.bfac").exists()
+
+
+def test_a_sum_model_gives_back_the_unknowns_it_was_built_from():
+    """term_unknowns: a sum model (a saved one: textures and α only) -> per-term unknowns
+    -> build_sum_model is the same function (the LM warm start of fit --auto's refit)."""
+    from brdfactor.factor.fit import build_sum_model, term_unknowns
+
+    maps = ["polar", "polar_sqrt", "polar"] * 2
+    rng = np.random.default_rng(3)
+    tex = [np.exp(-rng.random((1, 16, 3))) for _ in maps]
+    fac = FactoredBRDF(tex, [[2.0, 1.0, 0.5], [0.3, 0.4, 0.5]], "pqpd+pqpd", maps, kd=[0.01, 0.02, 0.03],
+                       interpolation="log")
+    prob = Problem.make("pqpd+pqpd", maps, [16] * 6)
+    X = term_unknowns(fac, prob)
+    again = build_sum_model(prob, X, [np.ones(len(x), bool) for x in X], fac.kd, interpolation="log")
+    from brdfactor.directions import sample_pairs
+
+    wi, wo = sample_pairs(500, seed=1)
+    np.testing.assert_allclose(again.eval(wi, wo), fac.eval(wi, wo), rtol=1e-12)
+    with pytest.raises(InputError, match="not of this fit's layout"):
+        term_unknowns(fac, Problem.make("pqpd+pqpd", maps, [8] * 6))

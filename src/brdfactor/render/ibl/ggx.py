@@ -110,7 +110,7 @@ struct BrdfMaterial {
     spec: vec4<f32>,    // F0 (rgb), roughness (w)
 };
 
-@group(1) @binding(8) var<uniform> brdf_material: BrdfMaterial;
+@group(1) @binding(16) var<uniform> brdf_material: BrdfMaterial;
 
 struct BrdfView {
     f: vec3<f32>,

@@ -110,6 +110,27 @@ def test_gpu_renders_kd_plus_a_sum_of_products_as_the_cpu_shades_it(renderer, sc
     assert psnr(res.image / 255.0, cpu0, gb.mask) < TOL["gpu_cpu_psnr"] - 5  # kd is really there
 
 
+def test_gpu_renders_the_nine_texture_model_of_fit_auto(renderer, scene):
+    """kd + three polar pqpd products (9 textures, the most a material binds; ``fit --auto``'s
+    usual choice on isotropic data), point lights and an environment, against the CPU."""
+    from brdfactor.render.ibl.lobefit import fit_view_table
+    from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
+
+    mesh, cam, gb = scene
+    maps = ["polar", "polar_sqrt", "polar"] * 3
+    fac = FactoredBRDF([map_texture(m, 20 + 4 * k, 50 + k) for k, m in enumerate(maps)],
+                       [[1.5, 1.0, 0.8], [0.6, 0.9, 1.2], [0.3, 0.2, 0.4]], "pqpd+pqpd+pqpd", maps,
+                       kd=[0.05, 0.02, 0.08], interpolation="log")
+    lights = some_lights(3)
+    res = renderer.render(mesh, fac, cam, lights, texture_format="log8")
+    cpu, _ = cpu_shade(gb, lambda l, v: fac.eval(l, v, quantize="log8"), cam, lights)
+    assert psnr(res.image / 255.0, cpu, gb.mask) >= TOL["gpu_cpu_psnr"]
+    env = renderer.render(mesh, fac, cam, [], env="sky")
+    twin = shade_environment(gb, cam, fac, prepare_environment("sky"), fit_view_table(fac), quantize="log8")
+    scale = np.percentile(twin[gb.mask], 99)
+    assert psnr(np.clip(env.hdr / scale, 0, 1), np.clip(twin / scale, 0, 1), gb.mask) >= TOL["gpu_cpu_psnr"]
+
+
 def test_the_comparison_detects_a_transposed_texture(renderer, scene):
     """Negative control: the same test with s and t swapped on the CPU side fails."""
     mesh, cam, gb = scene

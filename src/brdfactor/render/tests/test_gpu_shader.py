@@ -73,6 +73,8 @@ def test_wgsl_function_is_the_model(layout, map_spec, interpolation, texture_for
 
 
 @pytest.mark.parametrize("layout, maps", [("pqpd+pqpd", ["polar", "polar_sqrt", "polar"] * 2),
+                                          # fit --auto's usual choice: 3 terms, 9 textures (the most)
+                                          ("pqpd+pqpd+pqpd", ["polar", "polar_sqrt", "polar"] * 3),
                                           ("pqpd+hd", ["polar", "polar_sqrt", "concentric", "parabolic", "polar"]),
                                           ("pqp+pqp+pp", "parabolic")])
 @pytest.mark.parametrize("interpolation, texture_format", [("log", "log8"), ("log", "float16"), ("linear", "unorm8")])

@@ -5,7 +5,7 @@ struct BrdfMaterial {
     alpha: vec4<f32>,
 };
 
-@group(1) @binding(8) var<uniform> brdf_material: BrdfMaterial;
+@group(1) @binding(16) var<uniform> brdf_material: BrdfMaterial;
 
 struct BrdfView {
     f: vec3<f32>,

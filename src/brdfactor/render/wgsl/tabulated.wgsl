@@ -11,7 +11,7 @@ struct BrdfMaterial {
 
 @group(1) @binding(0) var brdf_sampler: sampler;
 @group(1) @binding(1) var brdf_table: texture_3d<f32>;
-@group(1) @binding(8) var<uniform> brdf_material: BrdfMaterial;
+@group(1) @binding(16) var<uniform> brdf_material: BrdfMaterial;
 
 struct BrdfView {
     scale: vec3<f32>,
