@@ -6,6 +6,7 @@
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 
@@ -29,3 +30,35 @@ def to_jsonable(obj):
     if isinstance(obj, os.PathLike):
         return os.fspath(obj)
     return str(obj)
+
+
+#: the largest JSON file read whole (a storage sweep or a batch record is a few MB at most)
+JSON_MAX_BYTES = 64 << 20
+
+
+def read_json_file(path):
+    """The JSON value in the file at *path*; FileFormatError naming the file when it cannot
+    be read, is over :data:`JSON_MAX_BYTES`, or is not UTF-8 JSON (NaN/Infinity refused)."""
+    from pathlib import Path
+
+    from .errors import FileFormatError
+
+    path = Path(path)
+    try:
+        if not path.is_file():
+            raise FileFormatError(path, "no such file" if not path.exists() else "not a regular file")
+        if path.stat().st_size > JSON_MAX_BYTES:
+            raise FileFormatError(path, f"larger than {JSON_MAX_BYTES >> 20} MB")
+        text = path.read_text("utf-8")
+    except OSError as exc:
+        raise FileFormatError(path, f"cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise FileFormatError(path, "not UTF-8 text") from None
+
+    def no_constants(name):
+        raise ValueError(f"{name} is not JSON")
+
+    try:
+        return json.loads(text, parse_constant=no_constants)
+    except ValueError as exc:
+        raise FileFormatError(path, f"not valid JSON ({exc})") from None

@@ -22,6 +22,7 @@ examples:
   brdfactor report satin ../shared/data/curet/abrdf.dat#5 -o report/
   brdfactor report ../shared/data/rgl/chm_mint_rgb.bsdf -o mint/ --methods paper,best,nmf --size 384x384
   brdfactor report ggx:alpha=0.2 -o quick/ --no-sweeps --no-gpu --samples 20000 --no-progress
+  brdfactor report gold.h5 -o gold/ --storage benchmarks/storage.json   # + error vs storage
 """
 
 
@@ -49,6 +50,8 @@ def register(sub):
                         "and fit; scattered data are compared on held-out measurements)")
     p.add_argument("--seed", default="0", metavar="N", help="seed of sampling and validation, >= 0 (default 0)")
     p.add_argument("--no-sweeps", action="store_true", help="skip the λ and resolution sweeps")
+    p.add_argument("--storage", default=None, metavar="JSON",
+                   help="add the error-vs-storage figure of a `brdfactor bench storage -o JSON` result")
     p.add_argument("--no-gpu", action="store_true", help="do not render Venus on the GPU (sphere only)")
     p.add_argument("--no-progress", "--quiet", dest="no_progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -63,7 +66,7 @@ def run(args) -> int:
                        gpu=not args.no_gpu, seed=check_int(args.seed, "--seed", 0, 2 ** 63 - 1),
                        samples=parse_samples(args.samples),
                        validation=check_int(args.validation, "--validation", 1, MAX_PAIRS, "fresh validation pairs"),
-                       do_sweeps=not args.no_sweeps, progress=not args.no_progress)
+                       do_sweeps=not args.no_sweeps, progress=not args.no_progress, storage=args.storage)
     print(f"{res['index']}: {len(res['materials'])} material(s), "
           f"{len(res['materials'][0]['methods'])} method(s), {res['total_s']:.1f} s")
     for mat in res["materials"]:

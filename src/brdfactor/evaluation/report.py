@@ -49,8 +49,9 @@ import numpy as np
 import brdfactor
 
 from .._io import write_text_atomic
+from .._json import read_json_file
 from .._progress import progress_bar
-from ..errors import BRDFactorError, InputError
+from ..errors import BRDFactorError, FileFormatError, InputError
 from ..factor.fit import fit
 from ..factor.model import FactoredBRDF
 from ..plot.factors import alpha_swatch, plot_factor_maps
@@ -197,6 +198,7 @@ class ReportOptions:
     resolutions: tuple = RESOLUTIONS
     do_sweeps: bool = True
     progress: bool = True
+    storage: object = None
 
     def checked(self) -> "ReportOptions":
         """These options validated (InputError naming the command-line option); a copy with
@@ -208,7 +210,8 @@ class ReportOptions:
         if not all(np.isfinite(x) and x >= 0 for x in lams):
             raise InputError(f"report: the λ sweep must be finite values >= 0, got {self.lams}")
         res = tuple(check_int(r, "report: sweep resolution", 2, 256) for r in self.resolutions)
-        return replace(self, size=(w, h), lams=lams, resolutions=res,
+        storage = None if self.storage is None else read_storage_records(self.storage)
+        return replace(self, size=(w, h), lams=lams, resolutions=res, storage=storage,
                        seed=check_int(self.seed, "--seed", 0, 2 ** 63 - 1),
                        validation=check_int(self.validation, "--validation", 1, MAX_PAIRS, "fresh validation pairs"),
                        samples=None if self.samples is None else check_int(
@@ -334,10 +337,15 @@ def _build(plan: _Plan, out: Path, prov: dict, t_all: float) -> list:
             used = set()
             for spec, src in plan.sources:
                 materials.append(_material(plan, _new_work(spec, src, _slug(src.name, used), tmp), bar))
+            if plan.options.storage is not None:  # error vs storage, from `brdfactor bench storage`
+                path, records = plan.options.storage
+                plot_storage(records, tmp / STORAGE_FIGURE)
+                prov["error vs storage"] = f"{path} ({len({r['source'] for r in records})} sources)"
             prov["report time"] = f"{time.perf_counter() - t_all:.1f} s"
             write_text_atomic(tmp / "report.json", json.dumps({"provenance": prov, "materials": materials},
                                                               indent=2, default=str) + "\n")
-            write_text_atomic(tmp / "index.html", render_html(prov, materials))
+            write_text_atomic(tmp / "index.html", render_html(prov, materials,
+                                                              storage=plan.options.storage is not None))
             _publish(tmp, out)
     finally:
         with contextlib.suppress(FileNotFoundError):
@@ -501,6 +509,41 @@ HOW_TO_READ = (
     "column is highlighted (lowest, highest for PSNR).")
 
 
+#: the error-vs-storage figure inside the report folder
+STORAGE_FIGURE = "img/storage.png"
+STORAGE_NOTE = ("Held-out log RMSE (fresh random pairs) against the model's exact 8-bit storage, log-log: "
+                "<code>best</code> (fit --auto at each budget) against NMF/SVD at the same budgets and the "
+                "fixed-size GGX and NPF fits, from <code>brdfactor bench storage</code>. This is the picture to "
+                "decide from: the error a few kilobytes buy.")
+
+
+def read_storage_records(path) -> tuple:
+    """``(path, records)`` of a ``brdfactor bench storage -o FILE`` JSON, validated whole:
+    each record needs ``source``, ``method`` (str), ``storage_bytes`` (> 0) and ``log_rmse``
+    (finite, > 0). InputError / FileFormatError naming the file otherwise."""
+    data = read_json_file(path)
+    records = data.get("records") if isinstance(data, dict) else None
+    if not isinstance(records, list) or not records:
+        raise FileFormatError(path, "not a `brdfactor bench storage` result (no \"records\" list)")
+    for k, r in enumerate(records):
+        ok = isinstance(r, dict) and isinstance(r.get("source"), str) and isinstance(r.get("method"), str)
+        try:
+            ok = ok and float(r["storage_bytes"]) > 0 and np.isfinite(float(r["log_rmse"])) and float(r["log_rmse"]) > 0
+        except (KeyError, TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise FileFormatError(path, f"record {k}: needs source, method, storage_bytes > 0 and a finite "
+                                        f"log_rmse > 0, got {r!r:.200}")
+    return str(path), records
+
+
+def plot_storage(records, path) -> None:
+    """The log-log figure of :func:`brdfactor.bench.storage.plot`."""
+    from ..bench.storage import plot
+
+    plot(records, path)
+
+
 def _esc(x) -> str:
     return html.escape(str(x), quote=True)
 
@@ -565,8 +608,9 @@ def _figure(mat, key, heading, alt):
     return f'<h3>{_esc(heading)}</h3><img src="{_esc(p)}" alt="{_esc(alt)}">'
 
 
-def render_html(prov: dict, materials: list) -> str:
-    """The page (a string): header, provenance, how to read it, a section per material."""
+def render_html(prov: dict, materials: list, storage: bool = False) -> str:
+    """The page (a string): header, provenance, how to read it, the error-vs-storage figure
+    (*storage*: it was drawn), a section per material."""
     parts = ['<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
              '<meta name="viewport" content="width=device-width, initial-scale=1">',
              f"<title>brdfactor report: {_esc(', '.join(m['name'] for m in materials))}</title>",
@@ -577,6 +621,9 @@ def render_html(prov: dict, materials: list) -> str:
              '<table class="prov">' + "".join(f"<tr><td>{_esc(k)}</td><td>{_esc(v)}</td></tr>"
                                               for k, v in prov.items()) + "</table>",
              f"<h2>How to read this</h2><p>{HOW_TO_READ}</p>"]
+    if storage:
+        parts.append(f"<h2>Error vs storage</h2><p>{STORAGE_NOTE}</p>"
+                     f'<img src="{STORAGE_FIGURE}" alt="log RMSE against bytes, per source">')
     if len(materials) > 1:
         parts.append("<nav>" + "".join(f'<a href="#{_esc(m["slug"])}">{_esc(m["name"])}</a>'
                                        for m in materials) + "</nav>")

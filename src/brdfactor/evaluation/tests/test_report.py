@@ -349,3 +349,32 @@ def test_venus_figure_is_cropped_to_the_statue():
     # drawn large: about one figure pixel per image pixel (at 100 dpi), taller than wide
     assert fig.get_figheight() * 100 >= 320 and fig.get_figheight() > fig.get_figwidth()
     plt.close(fig)
+
+
+def test_report_embeds_the_error_vs_storage_figure_of_bench_storage(tmp_path, capsys):
+    """``report --storage JSON`` draws the `bench storage` records (log-log, per source) into the
+    page; a file that is not such a result is one clear error and nothing is written."""
+    from brdfactor.cli.main import main
+
+    recs = [{"source": "ggx", "method": m, "budget": b, "storage_bytes": b, "log_rmse": e / b ** 0.5}
+            for m, e in (("best", 1.0), ("nmf-hd", 4.0)) for b in (256, 1024, 4096)]
+    recs.append({"source": "ggx", "method": "ggx2", "budget": None, "storage_bytes": 56, "log_rmse": 0.3})
+    good = tmp_path / "storage.json"
+    good.write_text(json.dumps({"records": recs}))
+    out = tmp_path / "r"
+    rc = main(["report", "lambert", "-o", str(out), "--methods", "normalized", "--size", "32", "--no-sweeps",
+               "--no-gpu", "--quiet", "--validation", "500", "--storage", str(good)])
+    assert rc == 0
+    page = _parse(out / "index.html")
+    assert report.STORAGE_FIGURE in page.imgs and (out / report.STORAGE_FIGURE).stat().st_size > 1000
+    assert "Error vs storage" in (out / "index.html").read_text(encoding="utf-8")
+    bad = tmp_path / "bad.json"
+    for text in ('{"records": [{"source": "ggx", "method": "best", "storage_bytes": 0, "log_rmse": 1}]}',
+                 '{"records": []}', "[1, 2", '{"records": [{"source": "x", "method": "best", '
+                                            '"storage_bytes": 9, "log_rmse": NaN}]}'):
+        bad.write_text(text)
+        capsys.readouterr()
+        rc = main(["report", "lambert", "-o", str(tmp_path / "r2"), "--no-gpu", "--quiet", "--storage", str(bad)])
+        err = capsys.readouterr().err
+        assert rc != 0 and str(bad) in err and "Traceback" not in err
+        assert not (tmp_path / "r2").exists()
