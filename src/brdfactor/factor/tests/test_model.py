@@ -163,10 +163,10 @@ def test_sum_layout_specs():
 def test_float_and_8bit_evaluation_with_shared_lookups_is_the_two_evaluations():
     """``eval_float_and_8bit`` (one set of lookups for both) returns exactly ``eval`` and
     ``eval(quantize=storage_8bit)``, 0 below the horizon included."""
+    import brdfactor
     from brdfactor.directions import sample_pairs
-    from brdfactor.factor.fit import fit
 
-    fac = fit("ggx:alpha=0.3", layout="pqp", resolution=8, samples=3000, validation=0, progress=False)
+    fac = brdfactor.fit("ggx:alpha=0.3", layout="pqp", resolution=8, samples=3000, validation=0, progress=False)
     wi, wo = sample_pairs(2000, seed=2)
     wo[:50, 2] *= -1
     f, q = fac.eval_float_and_8bit(wi, wo)
