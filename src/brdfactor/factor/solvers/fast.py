@@ -87,6 +87,19 @@ def pcg_block(matvec, B: np.ndarray, psolve, X0: np.ndarray, tol: float, maxiter
     return X, its, res
 
 
+def _system_matvec(H, corr):
+    """``X -> (H + corr_ch) X`` column by column: the system of each channel (dense H shared,
+    the sparse mask corrections per channel)."""
+    def matvec(X):
+        Y = H @ X
+        for ch in range(X.shape[1]):
+            if corr[ch] is not None:
+                Y[:, ch] += corr[ch] @ X[:, ch]
+        return Y
+
+    return matvec
+
+
 def solve_normal(ne, reg, *, tol: float = 1e-10, maxiter: int = 60, overwrite: bool = False,
                  factor_sink: list | None = None):
     """Solve the normal equations *ne* (:class:`NormalEquations`) with regulariser *reg*.
@@ -102,13 +115,7 @@ def solve_normal(ne, reg, *, tol: float = 1e-10, maxiter: int = 60, overwrite: b
     n = H.shape[0]
     info = {"unknowns": n, "fallback": []}
     corr = ne.corr
-
-    def matvec(X):
-        Y = H @ X
-        for ch in range(X.shape[1]):
-            if corr[ch] is not None:
-                Y[:, ch] += corr[ch] @ X[:, ch]
-        return Y
+    matvec = _system_matvec(H, corr)
 
     X = its = res = None
     tries = [np.float32, np.float64] if n > DENSE64_MAX else [np.float64]
@@ -169,13 +176,7 @@ def solve_nearby(ne, reg, psolve, X0, *, tol: float = 1e-10, maxiter: int = 200)
     H = ne.G
     reg.add_to_dense(H)
     corr = ne.corr
-
-    def matvec(X):
-        Y = H @ X
-        for ch in range(X.shape[1]):
-            if corr[ch] is not None:
-                Y[:, ch] += corr[ch] @ X[:, ch]
-        return Y
+    matvec = _system_matvec(H, corr)
 
     X, its, res = pcg_block(matvec, ne.r, psolve, X0, tol, maxiter)
     conv = res <= tol * 10
