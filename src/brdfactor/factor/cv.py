@@ -21,7 +21,7 @@ from ..errors import FitError
 from .metrics import errors
 from .smoothness import Regulariser
 from .solvers.fast import solve_nearby, solve_normal
-from .system import normal_equations, observed_unknowns
+from .system import NormalEquations, normal_equations, observed_unknowns
 
 #: default λ grid of lam="auto"
 LAM_GRID = tuple(float(v) for v in np.logspace(-4, 3, 15))
@@ -57,10 +57,13 @@ def kfold_rows(groups, k: int, seed=0, stream: int = FIT_FOLDS, folds=None) -> l
         raise FitError(f"cross-validation with K={k} folds needs at least {k} samples, got {ug.size}")
     # the shuffle of the distinct groups, as positions in ug (rng.permutation(ug) == ug[order])
     order = np.random.default_rng([int(seed), int(stream)]).permutation(ug.size)
+    wanted = range(k) if folds is None else folds
+    if inv.size == ug.size and inv[-1] == ug.size - 1 and np.array_equal(inv, np.arange(inv.size)):
+        return [np.sort(order[i::k]) for i in wanted]  # one row per group: fold i holds order[i::k]
     fold_of_group = np.empty(ug.size, dtype=np.int64)
     fold_of_group[order] = np.arange(ug.size) % k
     f = fold_of_group[inv]
-    return [np.flatnonzero(f == i) for i in (range(k) if folds is None else folds)]
+    return [np.flatnonzero(f == i) for i in wanted]
 
 
 def group_index(groups):
@@ -159,25 +162,35 @@ def holdout_errors(problem, data, lam: float, n_holdout: int, seed, build, split
                     "without them)"}
 
 
-def cross_validate(problem, data, lams, k: int, seed, build, progress=None) -> dict:
+def cross_validate(problem, data, lams, k: int, seed, build, progress=None, refit=None) -> dict:
     """Pooled held-out errors for each λ in *lams*.
 
     Parameters
     ----------
     build : callable(problem, X (n, 3), observed (n,)) -> FactoredBRDF
         Turns a solution into the model (the fit's own texture normalisation).
+    refit : callable(train rows (sorted int array), lams) -> iterable of FactoredBRDF, optional
+        The models (one per λ) fitted to the rows *train* of *data* only, for fits that are
+        not the single homomorphic product of *problem*: kd or sums of products
+        (:func:`brdfactor.factor.fit.sum_refit`), or the measurements plus pairs of a prior
+        (:func:`prior_refit`). Default: the linear homomorphic solve (one accumulation of
+        the normal equations per fold, one Cholesky per λ).
 
     Returns
     -------
     dict with ``lams``, ``log_rmse`` and ``rel_rms`` (one per λ), ``errors`` (the full
-    metrics per λ) and ``k``.
+    metrics per λ, float) and ``k``.
     """
     lams = [float(v) for v in lams]
     preds = [[] for _ in lams]
     refs, valids, wis, wos = [], [], [], []
     for test in folds(data, k, seed):
         te = data.subset(test)
-        for li, fac in enumerate(_fit_without(problem, data, test, lams, build)):
+        if refit is None:
+            models = _fit_without(problem, data, test, lams, build)
+        else:
+            models = refit(np.setdiff1d(np.arange(len(data)), test, assume_unique=True), lams)
+        for li, fac in enumerate(models):
             preds[li].append(fac.eval(te.wi, te.wo, check=False))
             if progress is not None:
                 progress.update(1)
@@ -191,6 +204,65 @@ def cross_validate(problem, data, lams, k: int, seed, build, progress=None) -> d
     errs = [errors(np.vstack(p), f, valid, wi, wo) for p in preds]
     return {"k": int(k), "lams": lams, "log_rmse": [e["log_rmse"] for e in errs],
             "rel_rms": [e["rel_rms"] for e in errs], "errors": errs}
+
+
+def scale_equations(ne: NormalEquations, s: float) -> NormalEquations:
+    """The normal equations of the same rows with every weight multiplied by *s*."""
+    s = float(s)
+    return NormalEquations(ne.G * s, [None if c is None else (c * s).tocsr() for c in ne.corr], ne.r * s,
+                           ne.weight * s, ne.n_samples)
+
+
+def prior_refit(problem, data, prior, weight: float, build, cache: dict | None = None):
+    r"""A *refit* of :func:`cross_validate`: the homomorphic product fitted to the training rows
+    of *data* plus the rows of a prior made from those rows alone.
+
+    ``prior(train) -> Samples`` gives rows (unit weight where valid) of something that
+    continues the training data between them — for scattered measurements pairs of their
+    interpolant, built without the held-out rows (so a held-out value never reaches its own
+    refit). The prior's rows are scaled so their total weight is *weight* × the training
+    rows' (``weight = 0``: the measurements alone, the plain refit); the smoothness is
+    scaled by the total weight of both (:mod:`brdfactor.factor.smoothness`), as a fit to
+    the union of the rows does. *cache* (a dict shared by the refits of one selection)
+    keeps each fold's accumulated prior rows, so a grid of weights costs one accumulation
+    per fold.
+    """
+    weight = float(weight)
+    cache = {} if cache is None else cache
+
+    def refit(train, lams):
+        tr = data.subset(train)
+        if not np.all(tr.weight_total > 0):
+            raise FitError("a cross-validation fold has no valid training sample in some channel")
+        ne = normal_equations(problem, tr)
+        if weight > 0:
+            key = np.asarray(train).tobytes()
+            if key not in cache:
+                cache[key] = normal_equations(problem, prior(train))
+            ne_p = cache[key]
+            ne = ne + scale_equations(ne_p, weight * float(np.mean(ne.weight)) / float(np.mean(ne_p.weight)))
+        observed = observed_unknowns(ne)
+        for lam in lams:
+            X, _ = solve_normal(ne, Regulariser(problem, lam, float(np.mean(ne.weight))))
+            yield build(problem, X, observed)
+
+    return refit
+
+
+def select_prior(problem, data, prior, lams, weights, k: int, seed, build, progress=None):
+    """``(λ, weight, report)`` minimising the pooled held-out log RMSE (K-fold, the folds of
+    :func:`folds`) of :func:`prior_refit` over the grid *lams* × *weights*. ``report``:
+    ``lams``, ``weights``, ``log_rmse`` and ``rel_rms`` (one row per weight, one entry per
+    λ), ``best`` ((weight index, λ index)) and ``k``."""
+    cache: dict = {}
+    rows = [cross_validate(problem, data, lams, k, seed, build, progress,
+                           refit=prior_refit(problem, data, prior, w, build, cache)) for w in weights]
+    scores = np.array([r["log_rmse"] for r in rows], dtype=np.float64)
+    wi, li = np.unravel_index(int(np.nanargmin(scores)), scores.shape)
+    rep = {"k": int(k), "lams": [float(v) for v in lams], "weights": [float(w) for w in weights],
+           "log_rmse": scores.tolist(), "rel_rms": [r["rel_rms"] for r in rows], "best": [int(wi), int(li)],
+           "errors": rows[wi]["errors"][li]}
+    return float(lams[li]), float(weights[wi]), rep
 
 
 def select_lambda(problem, data, k: int, seed, build, grid=None, progress=None):
