@@ -25,15 +25,18 @@ import numpy as np
 
 from .._progress import progress_bar
 from ..base.source import SampleSet, eval_chunked, is_scattered
+from ..formats._scattered_interp import ScatteredInterpolant
 from ..directions.sampling import sample_pairs
 from ..errors import InputError
 from .config import FitConfig
-from .fit import fit, is_sum
+from .cv import cross_validate, prior_refit, select_prior
+from .data import prepare
+from .fit import _Builder, fit, is_sum
 from .layouts import get_layout
 from .maps import get_map
 from .metrics import errors as error_metrics
 from .model import LOG8_PARAM_BYTES
-from .system import Problem
+from .system import Problem, Samples
 
 #: bytes of the default budget: two 32×32 RGB maps at 8 bits, α and their log8 constants
 DEFAULT_BUDGET = 2 * 32 * 32 * 3 + 12 + 2 * LOG8_PARAM_BYTES
@@ -52,9 +55,16 @@ POLAR_MAX = 128
 LM_MAX_UNKNOWNS = 3000
 #: λ of 2-D and of polar candidates (held-out studies: flat between 1e-4 and 1e-2 for polar maps)
 LAM_2D, LAM_POLAR = 0.01, 0.01
-#: the setting for scattered measured sources
+#: the setting for scattered measured sources: the hd product of parabolic maps fitted to the
+#: measurements plus down-weighted pairs of their interpolant (:data:`SCATTERED_PRIOR`), λ and
+#: the pairs' weight by ``cv``-fold CV on the measurements (:func:`fit_scattered`)
 SCATTERED = {"layout": "hd", "map": "parabolic", "lam": "auto", "lam_grid": (3.0, 10.0, 30.0, 100.0, 300.0),
              "cv": 3}
+#: the interpolant pairs of a scattered fit: how many (seeded, uniform in solid angle), the grid
+#: of their total weight relative to the measurements' (0: the measurements alone), and the
+#: seed stream of the pairs
+SCATTERED_PRIOR = {"pairs": 10_000, "weights": (0.0, 0.1, 0.3, 1.0, 3.0)}
+PRIOR_STREAM = 0x1A7
 POLAR3 = ("polar", "polar_sqrt", "polar")  # p(θi, θo), q(θh), r(θd) of a polar pqpd
 
 
@@ -108,7 +118,9 @@ def candidates(isotropic: bool, budget: int = DEFAULT_BUDGET) -> list:
         specs += [("pqpd", list(POLAR3), True, None, LAM_POLAR),
                   ("pqpd+pqpd", list(POLAR3) * 2, True, None, LAM_POLAR),
                   ("pqpd+pqpd+pqpd", list(POLAR3) * 3, True, None, LAM_POLAR),
-                  ("pqpd+hd", list(POLAR3) + ["concentric", "concentric"], True, POLAR_MAX, LAM_2D)]
+                  ("pqpd+hd", list(POLAR3) + ["concentric", "concentric"], True, POLAR_MAX, LAM_2D),
+                  # the same with h polar: the 2-D texels all go to d(θd, φd) (RGL: 3-13 % lower error)
+                  ("pqpd+hd", list(POLAR3) + ["polar_sqrt", "concentric"], True, POLAR_MAX, LAM_2D)]
     else:  # 2-D maps only: kd and a second product
         specs += [("pqp", "parabolic", True, None, LAM_2D), ("pqp+pqp", "parabolic", True, None, LAM_2D)]
     out = []
@@ -188,10 +200,7 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
     config = config or FitConfig()
     budget = int(budget)
     if is_scattered(src):
-        fac = fit(src, config.replace(**SCATTERED), samples=samples, progress=progress)
-        fac.meta["auto"] = {"budget": budget, "candidates": [], "selected": "hd (scattered: λ by 3-fold CV)",
-                            "why": "scattered measurements: one setting, λ by cross-validation"}
-        return fac
+        return fit_scattered(src, config, samples=samples, progress=progress, budget=budget)
     cands = candidates_ if candidates_ is not None else candidates(bool(src.isotropic), budget)
     if isinstance(samples, (int, np.integer)) and not isinstance(samples, bool):
         select_pairs = min(int(select_pairs), int(samples))  # a small fit selects on as few pairs
@@ -230,6 +239,99 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
     fac.meta["auto"] = {"budget": budget, "candidates": rows, "selected": rows[win]["label"], "why": why,
                         "selection": f"{len(train)} fit / {len(held)} held-out samples (seeded, independent of "
                                      "the validation)"}
+    return fac
+
+
+def _interpolant_options(src) -> dict:
+    """The parameters of *src*'s own interpolant (:class:`ScatteredInterpolant`), so the prior
+    of a fit is the interpolant a user of the source sees; else the defaults."""
+    it = getattr(type(src), "interpolant", None)
+    opts = {"reciprocal": bool(getattr(src, "reciprocal", True)), "isotropic": bool(getattr(src, "isotropic", False))}
+    if it is not None:
+        try:
+            got = src.interpolant
+        except Exception:  # noqa: BLE001 - a source without a usable interpolant: the defaults
+            got = None
+        if isinstance(got, ScatteredInterpolant):
+            opts.update(k=got.k, power=got.power, reciprocal=got.reciprocal, isotropic=got.isotropic)
+    return opts
+
+
+def interpolant_prior(ss: SampleSet, groups, wi, wo, **interp):
+    """``prior(rows) -> Samples``: the pairs ``wi, wo`` valued by the :class:`ScatteredInterpolant`
+    of the measurements ``ss`` of the fit rows *rows* (their measurement indices in *groups*)
+    only, unit weight where the value is > 0 (log values, as the fit's rows)."""
+    groups = np.asarray(groups)
+
+    def prior(rows):
+        idx = np.unique(groups[np.asarray(rows)])
+        f = ScatteredInterpolant(ss.wi[idx], ss.wo[idx], ss.f[idx], ss.valid[idx], **interp)(wi, wo)
+        ok = np.isfinite(f) & (f > 0)
+        return Samples(wi, wo, np.log(np.where(ok, f, 1.0)), ok.astype(np.float64), None)
+
+    return prior
+
+
+def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progress: bool = True,
+                  budget: int = DEFAULT_BUDGET, prior_pairs: int | None = None, weights=None, lam_grid=None):
+    r"""``fit --auto`` of scattered measurements (:data:`SCATTERED`): the hd product fitted to the
+    measurements plus :data:`SCATTERED_PRIOR` ``pairs`` pairs of their interpolant, whose total
+    weight is a fraction *w* of the measurements' — so away from the measurements the model
+    follows the interpolant (as the separable baselines, fitted to the interpolant on their
+    grid, do) only as far as that helps on held-out measurements: λ × *w* by ``cv``-fold CV on
+    the measurements, each fold's pairs valued by the interpolant of its training rows alone
+    (:func:`brdfactor.factor.cv.select_prior`). The validation (``validation`` or ``cv``) is the
+    K-fold held-out error of the same refits (K = ``cv`` or 5).
+    """
+    config = (config or FitConfig()).replace(**SCATTERED)
+    t0 = time.perf_counter()
+    n_pairs = int(SCATTERED_PRIOR["pairs"] if prior_pairs is None else prior_pairs)
+    weights = tuple(SCATTERED_PRIOR["weights"] if weights is None else weights)
+    lam_grid = tuple(config.lam_grid if lam_grid is None else lam_grid)
+    ss = samples if isinstance(samples, SampleSet) else src.samples()
+    problem = Problem.make(config.layout, config.map, config.resolution)
+    data = prepare(src, ss, config, progress=False)
+    rng = np.random.default_rng([int(config.seed), PRIOR_STREAM])
+    pwi, pwo = sample_pairs(n_pairs, "uniform", rng)
+    prior = interpolant_prior(ss, data.samples.group, pwi, pwo, **_interpolant_options(src))
+    build = _Builder(f"{src.name} ({problem.layout.name})", config.model_interpolation)
+    k = int(config.cv or 3)
+    with progress_bar(progress, k * len(lam_grid) * len(weights), "choosing λ and the interpolant weight (CV)") as bar:
+        lam, w, rep = select_prior(problem, data.samples, prior, lam_grid, weights, k, config.seed, build, bar)
+    t_sel = time.perf_counter() - t0
+    final = config.replace(lam=lam, validation=0, cv=None)
+    if w > 0:  # the measurements and the pairs of the interpolant of all of them, as one weighted set
+        ps = prior(np.arange(len(data.samples)))
+        m = data.samples
+        n_meas_w = float(np.mean(m.weight_total))
+        scale = w * n_meas_w / float(np.mean(ps.weight_total))
+        # the fit's rows: measurement weights as the measurement fit gave them (copies included)
+        fwi = np.vstack([m.wi, ps.wi])
+        fwo = np.vstack([m.wo, ps.wo])
+        ff = np.vstack([np.where(m.c > 0, np.exp(m.b), np.nan), np.where(ps.c > 0, np.exp(ps.b), np.nan)])
+        fvalid = np.vstack([m.c > 0, ps.c > 0])
+        fw = np.concatenate([m.c.max(axis=1), np.full(len(ps), scale)])
+        both = SampleSet(fwi, fwo, ff, fvalid, fw)
+        fac = fit(src, final.replace(weights="solid-angle", rotate=False), samples=both, progress=progress)
+    else:
+        fac = fit(src, final, samples=samples if isinstance(samples, SampleSet) else None, progress=progress)
+    fac.meta["lam_requested"] = "auto"
+    if config.validation or config.cv:
+        kv = int(config.cv or 5)
+        vrep = cross_validate(problem, data.samples, [lam], kv, config.seed, build,
+                              refit=prior_refit(problem, data.samples, prior, w, build))
+        fac.meta["errors"]["validation"] = {"float": vrep["errors"][0],
+                                            "kind": f"{kv}-fold held-out measurements (each refit with the "
+                                                    "interpolant of its training folds)"}
+    fac.meta["cv"] = {**{k_: v for k_, v in rep.items() if k_ != "errors"}, "at_best": rep["errors"]}
+    sizes = " ".join(f"{h}²" if h == w_ else f"{h}×{w_}" for h, w_ in problem.sizes)
+    sel = f"{config.layout} [{sizes}] + interpolant pairs (w = {w:g}, λ = {lam:g})"
+    fac.meta["auto"] = {"budget": budget, "candidates": [], "selected": sel,
+                        "why": f"scattered measurements: the hd product fitted to them and {n_pairs} pairs of their "
+                               f"interpolant at weight {w:g} of theirs; λ and w by {k}-fold CV on the measurements "
+                               f"(held-out log RMSE {rep['errors']['log_rmse']:.4g})",
+                        "prior": {"pairs": n_pairs, "weight": w, "weights": list(weights), "lam": lam,
+                                  "interpolant": _interpolant_options(src), "select_s": t_sel}}
     return fac
 
 

@@ -76,6 +76,7 @@ def test_wgsl_function_is_the_model(layout, map_spec, interpolation, texture_for
                                           # fit --auto's usual choice: 3 terms, 9 textures (the most)
                                           ("pqpd+pqpd+pqpd", ["polar", "polar_sqrt", "polar"] * 3),
                                           ("pqpd+hd", ["polar", "polar_sqrt", "concentric", "parabolic", "polar"]),
+                                          ("pqpd+hd", ["polar", "polar_sqrt", "polar", "polar_sqrt", "concentric"]),
                                           ("pqp+pqp+pp", "parabolic")])
 @pytest.mark.parametrize("interpolation, texture_format", [("log", "log8"), ("log", "float16"), ("linear", "unorm8")])
 @pytest.mark.parametrize("kd", [None, [0.05, 0.2, 0.01]])
