@@ -11,9 +11,10 @@ Selection never looks at the validation data a fit reports: every candidate is f
 :data:`SELECT_TRAIN` of a seeded set of :data:`SELECT_PAIRS` pairs (the source's own
 measurements for a measured source) and scored on the rest (log RMSE of the 8-bit model,
 the fit's own objective); the winner is then refitted on the fit's full samples and
-validated as any fit is. Scattered measurements (CURET) keep the single setting of
-:data:`SCATTERED`: λ by K-fold CV of the products (a nested CV per candidate would
-multiply the cost by the number of candidates).
+validated as any fit is. Scattered measurements (CURET) keep the single layout of
+:data:`SCATTERED` (a nested CV per candidate would multiply the cost by the number of
+candidates), fitted to the measurements plus down-weighted pairs of their interpolant, λ
+and that weight by K-fold CV on the measurements (:func:`fit_scattered`).
 """
 from __future__ import annotations
 
@@ -55,15 +56,19 @@ POLAR_MAX = 128
 LM_MAX_UNKNOWNS = 3000
 #: λ of 2-D and of polar candidates (held-out studies: flat between 1e-4 and 1e-2 for polar maps)
 LAM_2D, LAM_POLAR = 0.01, 0.01
-#: the setting for scattered measured sources: the hd product of parabolic maps fitted to the
-#: measurements plus down-weighted pairs of their interpolant (:data:`SCATTERED_PRIOR`), λ and
-#: the pairs' weight by ``cv``-fold CV on the measurements (:func:`fit_scattered`)
-SCATTERED = {"layout": "hd", "map": "parabolic", "lam": "auto", "lam_grid": (3.0, 10.0, 30.0, 100.0, 300.0),
-             "cv": 3}
-#: the interpolant pairs of a scattered fit: how many (seeded, uniform in solid angle), the grid
-#: of their total weight relative to the measurements' (0: the measurements alone), and the
-#: seed stream of the pairs
-SCATTERED_PRIOR = {"pairs": 10_000, "weights": (0.0, 0.1, 0.3, 1.0, 3.0)}
+#: the setting for scattered measured sources (:func:`fit_scattered`): the hd product of parabolic
+#: maps fitted to the measurements plus down-weighted pairs of their interpolant
+#: (:data:`SCATTERED_PRIOR`), λ and the pairs' weight by ``cv``-fold CV on the measurements.
+#: The λ grid is around 3: with the pairs, held-out log RMSE is least at λ ≈ 3 on CURET 1, 5, 30,
+#: 45 (5-fold, λ ∈ {0.3 … 100}; only 12 prefers 0.3–1), and λ = 10 is worse on all five
+SCATTERED = {"layout": "hd", "map": "parabolic", "lam": "auto", "lam_grid": (1.5, 3.0, 6.0), "cv": 3}
+#: the interpolant pairs of a scattered fit: how many (seeded, uniform in solid angle), and the
+#: grid of their total weight relative to the measurements'. Weight 0 (the measurements alone,
+#: brdfactor ≤ 0.4) is left out: at 0.03 the held-out log RMSE is the same within ±0.002
+#: (CURET 1, 12, 30 at λ = 3) and the sphere image, which shades the interpolant, is 4 dB closer
+#: (1: 28.7 → 32.0 dB, 12: 29.1 → 33.1, 30: 36.9 → 41.4); above 0.1 the held-out error grows.
+SCATTERED_PRIOR = {"pairs": 10_000, "weights": (0.03, 0.1)}
+#: seed stream of the interpolant pairs
 PRIOR_STREAM = 0x1A7
 POLAR3 = ("polar", "polar_sqrt", "polar")  # p(θi, θo), q(θh), r(θd) of a polar pqpd
 
@@ -120,7 +125,9 @@ def candidates(isotropic: bool, budget: int = DEFAULT_BUDGET) -> list:
                   ("pqpd+pqpd+pqpd", list(POLAR3) * 3, True, None, LAM_POLAR),
                   ("pqpd+hd", list(POLAR3) + ["concentric", "concentric"], True, POLAR_MAX, LAM_2D),
                   # the same with h polar: the 2-D texels all go to d(θd, φd) (RGL: 3-13 % lower error)
-                  ("pqpd+hd", list(POLAR3) + ["polar_sqrt", "concentric"], True, POLAR_MAX, LAM_2D)]
+                  ("pqpd+hd", list(POLAR3) + ["polar_sqrt", "concentric"], True, POLAR_MAX, LAM_2D),
+                  # and two such hd terms (RGL: 3-6 % lower again, 26² d maps)
+                  ("pqpd+hd+hd", list(POLAR3) + ["polar_sqrt", "concentric"] * 2, True, POLAR_MAX, LAM_2D)]
     else:  # 2-D maps only: kd and a second product
         specs += [("pqp", "parabolic", True, None, LAM_2D), ("pqp+pqp", "parabolic", True, None, LAM_2D)]
     out = []
