@@ -138,6 +138,9 @@ def advice(fac) -> str | None:
     if not val or not any(val.get(k, 0) > v for k, v in POOR_FIT.items()):
         return None
     r, tips = fac.report, []
+    if "auto" not in fac.meta:
+        tips.append(f"--auto (the representation of least held-out error within {DEFAULT_BUDGET} B: kd, polar "
+                    "maps, sums of products)")
     if r.lam_requested != "auto":
         tips.append("--lam auto (λ by cross-validation)")
     if r.layout == "pqp" and r.origin != "random pairs":

@@ -71,6 +71,7 @@ def test_cli_fit_says_when_the_fit_is_poor_and_what_helps(tmp_path, capsys):
                  "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "validation error is high" in text and "--lam auto" in text and "--resolution 64" in text
+    assert "--auto (the representation of least held-out error" in text
     assert main(["fit", "lambert", "-o", str(out), "--samples", "2000", "--resolution", "4", "--validation", "500",
                  "--no-progress"]) == 0
     assert "validation error is high" not in capsys.readouterr().out
