@@ -277,7 +277,8 @@ def _print_summary(args, source, fac, summary: dict, metrics: dict, out: Path, s
     print(f"  material       {source.name} ({args.material})")
     sizes = " ".join(f"{h_}×{w_}" for h_, w_ in summary["resolutions"])
     print(f"  factorization  {fac.formula()}: layout {fac.layout.name}, maps {sizes}, "
-          f"{fac.storage_bytes(8):,} bytes at 8 bit, α = {np.array2string(fac.alphas, precision=4)}")
+          f"{fac.storage_bytes(8):,} bytes at 8 bit, α = "
+          + "; ".join(np.array2string(np.asarray(a), precision=4) for a in fac.alphas))
     print(f"  fit            {t_fit:.2f} s" + (f", validation (8-bit maps): relative RMS {rel:.3f}, "
                                                 f"log RMSE {logr:.3f}" if rel is not None else ""))
     print(f"  render         {summary['render']}, {w}×{h}, exposure {summary['exposure']:.3g}"
