@@ -9,6 +9,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from pathlib import Path
+
+from .errors import FileFormatError
 
 
 def to_jsonable(obj):
@@ -39,10 +42,6 @@ JSON_MAX_BYTES = 64 << 20
 def read_json_file(path):
     """The JSON value in the file at *path*; FileFormatError naming the file when it cannot
     be read, is over :data:`JSON_MAX_BYTES`, or is not UTF-8 JSON (NaN/Infinity refused)."""
-    from pathlib import Path
-
-    from .errors import FileFormatError
-
     path = Path(path)
     try:
         if not path.is_file():

@@ -30,6 +30,7 @@ import numpy as np
 from .._io import savez_atomic
 from ..cli.main import main as cli_main
 from ..directions import merl_grid
+from ..factor import fit as fitmod
 from ..testing import shared_root
 
 NAME = "io"
@@ -93,8 +94,6 @@ def run(args) -> dict:
 def _time_fit(samples: str, out: str, repeat: int) -> dict:
     """``brdfactor fit SAMPLES -o OUT``: in-process, one pass (ours) and two passes, best of
     *repeat* each; then ours in a fresh process."""
-    from ..factor import fit as fitmod
-
     argv = ["fit", samples, "-o", out, "--no-progress"]
     split_max = fitmod.SPLIT_MAX
     rows = {}

@@ -51,6 +51,7 @@ import brdfactor
 from .._io import write_text_atomic
 from .._json import read_json_file
 from .._progress import progress_bar
+from ..bench.storage import plot as plot_storage
 from ..errors import BRDFactorError, FileFormatError, InputError
 from ..factor.fit import fit
 from ..factor.model import FactoredBRDF
@@ -535,13 +536,6 @@ def read_storage_records(path) -> tuple:
             raise FileFormatError(path, f"record {k}: needs source, method, storage_bytes > 0 and a finite "
                                         f"log_rmse > 0, got {r!r:.200}")
     return str(path), records
-
-
-def plot_storage(records, path) -> None:
-    """The log-log figure of :func:`brdfactor.bench.storage.plot`."""
-    from ..bench.storage import plot
-
-    plot(records, path)
 
 
 def _esc(x) -> str:

@@ -23,7 +23,7 @@ LAZY_OK = {"wgpu", "trimesh", "matplotlib", "h5py", "dask", "distributed", "flip
 #: required dependencies that are slow to import and used by few runs, also imported where
 #: used (the start-up issue: each is paid by every command otherwise). tqdm: ``import
 #: tqdm.auto`` takes 0.1-0.2 s (importlib.metadata, asyncio) and only a long step draws a bar
-LAZY_SLOW = {"tqdm"}
+LAZY_SLOW = {"tqdm", "scipy.spatial"}  # scipy.spatial: 0.15 s, only to interpolate scattered data
 
 
 def _modules():
@@ -98,7 +98,8 @@ def test_imports_inside_functions_are_only_the_optional_extras():
     inner = []
     for module, path, tree in MODULES:
         for target, line in _imports(module, path, tree, inner=True):
-            if target.split(".")[0] not in LAZY_OK | LAZY_SLOW:
+            if target.split(".")[0] not in LAZY_OK and not any(target == m or target.startswith(m + ".")
+                                                                for m in LAZY_SLOW):
                 inner.append(f"{path.relative_to(ROOT.parent)}:{line} {target}")
     inner = sorted(set(inner))
     assert not inner, f"{len(inner)} imports inside functions:\n" + "\n".join(inner)
