@@ -232,6 +232,15 @@ def solve_terms(problem, data: FitData, config: FitConfig, lam: float, progress:
     return X, kd, result, observed
 
 
+def _holdout_split(src, problem, data: FitData, config: FitConfig):
+    """The :class:`~brdfactor.factor.cv.HoldoutSplit` of a product fit validated on held-out
+    measurements (one pass accumulates the fit's and the refit's normal equations), or None."""
+    if validates_on_holdout(src, data, config) and get_solver(config.solver).takes_normal_equations \
+            and problem.n_unknowns <= SPLIT_MAX:
+        return holdout_split(problem, data.samples, int(config.validation), config.seed)
+    return None
+
+
 def check_symmetry(src, problem, config: FitConfig) -> None:
     """Polar (1-D) maps model an isotropic BRDF: on an anisotropic source they are an error
     unless ``config.isotropic_approx`` asks for that approximation."""
@@ -412,16 +421,12 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     lam, cv_report = choose_lambda(problem.terms()[0], data, config, build, progress)
     times["lambda_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    kd, observed, split = None, None, None
+    kd, split = None, None
     if is_sum(config):
         X, kd, result, observed = solve_terms(problem, data, config, lam, progress, start)
         refine_s = None
     else:
-        split = None
-        if validates_on_holdout(src, data, config) and get_solver(config.solver).takes_normal_equations \
-                and problem.n_unknowns <= SPLIT_MAX:
-            # one pass accumulates the fit's and the held-out refit's normal equations
-            split = holdout_split(problem, data.samples, int(config.validation), config.seed)
+        split = _holdout_split(src, problem, data, config)
         X, result, refine_s = solve(problem, data, config, lam, progress, ne=split)
         observed = result.observed
     times["solve_s"] = time.perf_counter() - t0 - (refine_s or 0.0)
