@@ -92,14 +92,17 @@ SELECT_METRIC = ("8bit", "log_rmse")
 #: products; λ by CV of the hd product for scattered sources. (``BEST_VARIANTS`` was its
 #: selection until brdfactor 0.3: pqp/hd × parabolic/concentric × λ, one product.)
 BEST_OPTIONS = {"auto": True}
-#: λ grid of ``best`` on scattered data. ``factor.cv.LAM_GRID`` (1e-4 .. 10) is too low for
-#: CURET: on samples 1, 5, 12, 30, 45, 61 the CV error still falls at its top (10); on this
-#: grid samples 1, 5, 61 choose 30, 10, 100 (interior minima).
+#: λ grid of ``best`` on scattered data (:data:`brdfactor.factor.auto.SCATTERED`: around 3, where
+#: the held-out log RMSE of the measurements plus interpolant pairs is least on CURET 1, 5, 30, 45;
+#: without the pairs, brdfactor ≤ 0.4 used 3 … 300).
 SCATTERED_LAM_GRID = AUTO_SCATTERED["lam_grid"]
-#: Overrides of ``best`` for scattered measured sources (CURET): λ by 3-fold CV over
-#: :data:`SCATTERED_LAM_GRID` on the training data only (nested inside the evaluation's
-#: K-fold CV), no layout selection (a nested CV per variant would multiply the cost by the
-#: number of variants): the hd layout, parabolic maps (see :data:`BEST_EVIDENCE`).
+#: Overrides of ``best`` for scattered measured sources (CURET): none — ``fit --auto`` itself
+#: (:func:`brdfactor.factor.auto.fit_scattered`): the hd product of parabolic maps fitted to the
+#: training measurements plus down-weighted pairs of *their* interpolant (the
+#: :class:`~brdfactor.evaluation.evaluate.TrainingSource` of the evaluation's folds), λ and the
+#: pairs' weight by 3-fold CV on those measurements only (nested inside the evaluation's K-fold
+#: CV), no layout selection (a nested CV per variant would multiply the cost by the number of
+#: variants; see :data:`BEST_EVIDENCE`).
 BEST_SCATTERED = AUTO_SCATTERED  # what fit --auto does on scattered data
 #: The study behind the choices (``evaluation/tests/study_best.py`` reproduces it: 50 000
 #: fit pairs, 20 000 validation pairs, each model in its own 8-bit storage):
@@ -270,7 +273,8 @@ METHODS = Registry("method", (
            {**PAPER_OPTIONS, "solver": "fast"}, _MCCOOL),
     Method("best", "brdfactor fit --auto within 6,204 B (the paper's 2×32×32): 2-D products, polar (1-D) "
            "factors, an additive kd and sums of products, chosen by held-out error; log8 textures; for "
-           "scattered data the hd product with λ by CV", "homomorphic", BEST_OPTIONS,
+           "scattered data the hd product fitted to the measurements plus down-weighted pairs of their "
+           "interpolant, λ and that weight by CV", "homomorphic", BEST_OPTIONS,
            _MCCOOL + " (+ brdfactor: log interpolation, log8, polar factors, kd, sums, selection)"),
     _separable("svd1", "Kautz–McCool first SVD term g(ωi)·h(ωo), 2 textures 32×32",
                "kautz1999-svd", 1, "wiwo", _KAUTZ),

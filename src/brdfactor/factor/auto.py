@@ -32,7 +32,7 @@ from ..errors import InputError
 from .config import FitConfig
 from .cv import cross_validate, prior_refit, select_prior
 from .data import prepare
-from .fit import _Builder, fit, is_sum
+from .fit import _Builder, _fit_sample_errors, fit, is_sum
 from .layouts import get_layout
 from .maps import get_map
 from .metrics import errors as error_metrics
@@ -59,9 +59,10 @@ LAM_2D, LAM_POLAR = 0.01, 0.01
 #: the setting for scattered measured sources (:func:`fit_scattered`): the hd product of parabolic
 #: maps fitted to the measurements plus down-weighted pairs of their interpolant
 #: (:data:`SCATTERED_PRIOR`), λ and the pairs' weight by ``cv``-fold CV on the measurements.
-#: The λ grid is around 3: with the pairs, held-out log RMSE is least at λ ≈ 3 on CURET 1, 5, 30,
-#: 45 (5-fold, λ ∈ {0.3 … 100}; only 12 prefers 0.3–1), and λ = 10 is worse on all five
-SCATTERED = {"layout": "hd", "map": "parabolic", "lam": "auto", "lam_grid": (1.5, 3.0, 6.0), "cv": 3}
+#: The λ grid brackets 3: with the pairs, the 5-fold held-out log RMSE (λ ∈ {0.3 … 100}) is least
+#: at λ ≈ 3 on CURET 1, 5, 30, 45 (12 prefers 0.3–1), and λ = 10 is worse on all five. Two values
+#: by two weights: 12 solves of the 2049 unknowns per fit (the ≤ 0.4 setting had 15)
+SCATTERED = {"layout": "hd", "map": "parabolic", "lam": "auto", "lam_grid": (2.0, 4.0), "cv": 3}
 #: the interpolant pairs of a scattered fit: how many (seeded, uniform in solid angle), and the
 #: grid of their total weight relative to the measurements'. Weight 0 (the measurements alone,
 #: brdfactor ≤ 0.4) is left out: at 0.03 the held-out log RMSE is the same within ±0.002
@@ -323,6 +324,10 @@ def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progres
     else:
         fac = fit(src, final, samples=samples if isinstance(samples, SampleSet) else None, progress=progress)
     fac.meta["lam_requested"] = "auto"
+    if w > 0:  # describe the measurements (the pairs are in meta["auto"]["prior"]); errors on them only
+        fac.meta.update(origin=f"{data.origin} + {n_pairs} interpolant pairs", samples=int(data.n_samples),
+                        weights=config.weights, weights_how=f"{data.weights_how}; the pairs {w:g} × their total")
+        fac.meta["errors"]["fit"] = _fit_sample_errors(fac, data, config.seed)
     if config.validation or config.cv:
         kv = int(config.cv or 5)
         vrep = cross_validate(problem, data.samples, [lam], kv, config.seed, build,

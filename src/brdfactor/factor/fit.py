@@ -127,16 +127,37 @@ def _regulariser(data: FitData):
     return lambda problem, lam: Regulariser(problem, lam, mean_weight)
 
 
-def choose_lambda(problem, data: FitData, config: FitConfig, build, progress: bool = True):
+def choose_lambda(problem, data: FitData, config: FitConfig, build, progress: bool = True, refit=None):
     """λ of the fit: ``config.lam``, or with ``"auto"`` the minimiser of the K-fold held-out
     log RMSE over ``config.lam_grid`` (:func:`brdfactor.factor.cv.select_lambda`, K =
-    ``config.cv`` or 5). Returns ``(lam, cv_report or None)``."""
+    ``config.cv`` or 5; with *refit*, e.g. :func:`sum_refit` for kd or a sum of products on
+    scattered data, :func:`brdfactor.factor.cv.cross_validate` of those refits). Returns
+    ``(lam, cv_report or None)``."""
     if config.lam != "auto":
         return float(config.lam), None
     grid = config.lam_grid or LAM_GRID
     k = int(config.cv or 5)
     with progress_bar(progress, k * len(grid), "choosing λ by CV") as bar:
-        return select_lambda(problem, data.samples, k, config.seed, build, grid, bar)
+        if refit is None:
+            return select_lambda(problem, data.samples, k, config.seed, build, grid, bar)
+        rep = cross_validate(problem, data.samples, grid, k, config.seed, build, bar, refit=refit)
+    rep["best"] = int(np.nanargmin(np.asarray(rep["log_rmse"])))
+    return rep["lams"][rep["best"]], rep
+
+
+def sum_refit(problem, data: FitData, config: FitConfig, build):
+    """A *refit* of :func:`brdfactor.factor.cv.cross_validate` for a fit with kd or a sum of
+    products: :func:`solve_terms` (homomorphic start, then Levenberg–Marquardt) on the
+    training rows only, one fit per λ — the nonlinear fit itself inside the K-fold CV."""
+    def refit(train, lams):
+        sub = replace(data, samples=data.samples.subset(train))
+        if not np.all(sub.samples.weight_total > 0):
+            raise FitError("a cross-validation fold has no valid training sample in some channel")
+        for lam in lams:
+            X, kd, _, observed = solve_terms(problem, sub, config, float(lam), progress=False)
+            yield build(problem, X, observed, kd=kd)
+
+    return refit
 
 
 def solve(problem, data: FitData, config: FitConfig, lam: float, progress: bool = True, ne=None):
@@ -253,18 +274,18 @@ def check_symmetry(src, problem, config: FitConfig) -> None:
 
 
 def check_validation(src, data: FitData, config: FitConfig) -> None:
-    """A fit with kd or a sum of products is validated on fresh pairs of the source; the
-    held-out refits of scattered or interpolated measurements are single-product only."""
+    """A fit with kd or a sum of products is validated on fresh pairs of the source, or on
+    scattered measurements by K-fold CV of its own refits (:func:`sum_refit`); the single
+    held-out refit of a large interpolated measurement set is single-product only."""
     if not is_sum(config):
         return
-    held_out = data.scattered or (data.origin != "random pairs"
-                                  and (isinstance(src, SampleSource) or src.interpolates))
+    held_out = not data.scattered and data.origin != "random pairs" and \
+        (isinstance(src, SampleSource) or src.interpolates)
     if held_out and (config.validation or config.cv):
         raise InputError(f"{src.name}: a fit with kd or a sum of products is validated on fresh pairs of the "
-                         "source, but this source is validated on held-out measurements (refits of a single "
-                         "product); use a single-product layout without kd, or validation=0 (--validation 0)")
-    if config.lam == "auto" and data.scattered:
-        raise InputError("lam='auto' with kd or a sum of products is not supported on scattered data")
+                         "source (or by K-fold CV on scattered measurements), but this source is validated on "
+                         "held-out measurements (refits of a single product); use a single-product layout "
+                         "without kd, or validation=0 (--validation 0)")
 
 
 def _fit_sample_errors(fac, data: FitData, seed: int) -> dict:
@@ -296,7 +317,8 @@ def score(fac, src, problem, data: FitData, config: FitConfig, lam: float, build
     err = {"fit": _fit_sample_errors(fac, data, config.seed)}
     cv, validation = config.cv, config.validation
     if data.scattered and (validation or cv):
-        rep = cross_validate(problem, data.samples, [lam], int(cv or 5), config.seed, build)
+        refit = sum_refit(problem, data, config, build) if is_sum(config) else None
+        rep = cross_validate(problem, data.samples, [lam], int(cv or 5), config.seed, build, refit=refit)
         err["validation"] = {"float": rep["errors"][0], "kind": f"{rep['k']}-fold held-out samples"}
     elif validates_on_holdout(src, data, config):
         # eval away from the measurements is only an interpolant (or nothing): validate on
@@ -418,7 +440,9 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
     times["samples_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     check_validation(src, data, config)
-    lam, cv_report = choose_lambda(problem.terms()[0], data, config, build, progress)
+    sum_cv = is_sum(config) and data.scattered  # λ by CV of the nonlinear fit itself
+    lam, cv_report = choose_lambda(problem if sum_cv else problem.terms()[0], data, config, build, progress,
+                                   refit=sum_refit(problem, data, config, build) if sum_cv else None)
     times["lambda_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     kd, split = None, None
