@@ -40,6 +40,7 @@ TOL = {
     "merl_write_read": 1e-12,  # MERL write -> read (doubles)
     "merl_cell_weights": 1e-3,  # MERL cell measures over above-horizon centres vs 4*pi^2
     "scattered_interp": 1e-12,  # scattered interpolant at its own samples / swapped pairs
+    "mc_mean": 5e-3,           # Monte Carlo means of smooth integrands over 4e5 pairs (relative; ~5 sigma)
     "planted_fit": 1e-3,       # relative RMS of recovering planted factors
     "planted_sum": 5e-3,       # log RMSE of recovering a planted kd + sum of products (LM from the residual start)
     "lm_gradient": 1e-6,       # sumfit normal-equation gradient vs central differences (relative to its largest)

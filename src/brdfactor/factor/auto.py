@@ -31,7 +31,7 @@ from ..directions.sampling import sample_pairs
 from ..errors import InputError
 from .config import FitConfig
 from .cv import cross_validate, prior_refit, select_prior
-from .data import prepare
+from .data import draw_pairs, prepare
 from .fit import _Builder, _fit_sample_errors, fit, is_sum
 from .layouts import get_layout
 from .maps import get_map
@@ -156,13 +156,14 @@ def _label(layout, maps, res, kd) -> str:
     return f"{'kd + ' if kd else ''}{layout} [{' '.join(sizes)}] ({', '.join(kinds)})"
 
 
-def _selection_sets(src, seed: int, progress: bool, n_pairs: int = SELECT_PAIRS):
-    """(train SampleSet, held-out SampleSet) of the selection (module docstring)."""
+def _selection_sets(src, seed: int, progress: bool, n_pairs: int = SELECT_PAIRS, pairs: str = "uniform"):
+    """(train SampleSet, held-out SampleSet) of the selection (module docstring); random
+    pairs drawn as the final fit's (*pairs*)."""
     rng = np.random.default_rng([int(seed), 21])
     ss = src.samples() if (src.measured and src.sample_fit) else None
     if ss is None:
-        wi, wo = sample_pairs(n_pairs, "uniform", rng)
-        ss = SampleSet(wi, wo, eval_chunked(src, wi, wo, progress, "selection pairs"), weight=np.ones(len(wi)))
+        wi, wo, weight = draw_pairs(n_pairs, pairs, rng)
+        ss = SampleSet(wi, wo, eval_chunked(src, wi, wo, progress, "selection pairs"), weight=weight)
     n = len(ss)
     order = rng.permutation(n)
     cut = int(SELECT_TRAIN * n)
@@ -214,7 +215,7 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
         select_pairs = min(int(select_pairs), int(samples))  # a small fit selects on as few pairs
     elif samples is None and config.samples:
         select_pairs = min(int(select_pairs), int(config.samples))
-    train, held = _selection_sets(src, config.seed, progress, int(select_pairs))
+    train, held = _selection_sets(src, config.seed, progress, int(select_pairs), config.pairs)
     models = {}
 
     def one(cand):

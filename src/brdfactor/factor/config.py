@@ -31,6 +31,8 @@ from .solvers import SOLVERS, Solver
 
 #: random pairs drawn for analytic sources when ``samples`` is None
 DEFAULT_SAMPLES = 200_000
+#: distributions of the random pairs (:func:`brdfactor.factor.data.gather`)
+PAIRS = ("uniform", "mixed")
 #: per-sample weights (:mod:`brdfactor.factor.data`)
 WEIGHTS = ("uniform", "solid-angle", "cosine")
 #: treatment of zero, negative and NaN values (:mod:`brdfactor.factor.data`)
@@ -144,6 +146,10 @@ class FitConfig:
     samples : int or None
         Random pairs for analytic/dense sources (None: the measurements, or
         :data:`DEFAULT_SAMPLES` pairs).
+    pairs : {"uniform", "mixed"}
+        Distribution of those random pairs: uniform in solid angle (the paper), or
+        half of them about the specular direction
+        (:func:`brdfactor.directions.sampling.sample_mixed_pairs`).
     weights : {"uniform", "solid-angle", "cosine"}
     cv : int >= 2, or None (0 too)
         Report K-fold cross-validated errors (and K of ``lam="auto"``; default 5).
@@ -188,6 +194,9 @@ class FitConfig:
     samples: int | None = field(default=None, metadata=_opt(
         f"fit N random direction pairs evaluated from the source (default: the measurements, or "
         f"{DEFAULT_SAMPLES} pairs for analytic sources)", metavar="N", parse=parse_int))
+    pairs: str = field(default="uniform", metadata=_opt(
+        "distribution of the random pairs of an unmeasured source: uniform in solid angle, or mixed (half "
+        "of them about the specular direction, where sharp highlights are)", choices=lambda: PAIRS))
     weights: str = field(default="uniform", metadata=_opt("per-sample weights", choices=lambda: WEIGHTS))
     cv: int | None = field(default=None, metadata=_opt("report K-fold cross-validation errors", metavar="K",
                                                                     parse=parse_int))
@@ -250,7 +259,8 @@ class FitConfig:
             get_layout(self.layout)  # raises, listing the layouts (sums: "pqpd+pqpd")
         if not isinstance(self.solver, Solver) and self.solver not in SOLVERS:
             SOLVERS[self.solver]
-        for name, value, valid in (("weights", self.weights, WEIGHTS), ("invalid", self.invalid, INVALID)):
+        for name, value, valid in (("weights", self.weights, WEIGHTS), ("invalid", self.invalid, INVALID),
+                                   ("pairs", self.pairs, PAIRS)):
             if value not in valid:
                 raise unknown_choice(name, value, valid)
         if self.interpolation is not None and self.interpolation not in INTERPOLATIONS:

@@ -12,8 +12,11 @@ Samples
 * analytic sources, measured sources whose ``eval`` stands for a denser measurement
   than their listed points (``source.sample_fit`` False: RGL), or ``samples=N``: N
   pairs of directions, each uniform in solid angle on the hemisphere
-  (``directions.sample_pairs(N, "uniform", seed)``), evaluated from the source;
-  default :data:`~brdfactor.factor.config.DEFAULT_SAMPLES`. A
+  (``directions.sample_pairs(N, "uniform", seed)``), or with ``pairs="mixed"`` half
+  of them concentrated about the specular direction
+  (:func:`~brdfactor.directions.sampling.sample_mixed_pairs`: sharp highlights get
+  samples), evaluated from the source; default
+  :data:`~brdfactor.factor.config.DEFAULT_SAMPLES`. A
   :class:`~brdfactor.base.source.SampleSet` may also be passed as the samples (it is
   then treated like measurements, rotated if the source is isotropic), or as the
   source itself (a bare set: validated by cross-validation only).
@@ -21,8 +24,8 @@ Samples
 Weights (per sample, normalised to mean 1)
 ------------------------------------------
 ``uniform``      1 (the paper);
-``solid-angle``  ``SampleSet.weight`` when the data give one; for pairs drawn
-                 uniformly in solid angle 1 (exact); otherwise an estimate
+``solid-angle``  ``SampleSet.weight`` when the data give one; for random pairs
+                 ``p_uniform / p_pairs`` (exact: 1 for uniform pairs); otherwise an estimate
                  ∝ r₈⁴, r₈ the distance to the 8th nearest other sample in the
                  (ωi, ωo) ∈ R⁶ embedding (the local 4-D cell volume);
 ``cosine``       cosθi·cosθo (the weight a rendered pixel gives the error).
@@ -41,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..base.source import SCATTERED_MAX, BRDFSource, SampleSet, eval_chunked
-from ..directions.sampling import sample_pairs
+from ..directions.sampling import sample_mixed_pairs, sample_pairs
 from ..errors import FitError, InputError
 from .config import DEFAULT_SAMPLES, FitConfig
 from .system import Samples
@@ -98,8 +101,9 @@ class FitData:
     scattered: bool
 
 
-def gather(src, samples, seed: int, progress: bool):
-    """The fit's samples: ``(SampleSet, origin)`` ("measurements" | "random pairs" | "given")."""
+def gather(src, samples, seed: int, progress: bool, pairs: str = "uniform"):
+    """The fit's samples: ``(SampleSet, origin)`` ("measurements" | "random pairs" | "given");
+    random pairs are drawn by *pairs* (``"uniform"`` or ``"mixed"``, module docstring)."""
     if isinstance(samples, SampleSet):
         return samples, "given"
     if samples is None and getattr(src, "measured", False) and getattr(src, "sample_fit", True):
@@ -109,9 +113,18 @@ def gather(src, samples, seed: int, progress: bool):
     n = DEFAULT_SAMPLES if samples is None else int(samples)
     if n <= 0:
         raise FitError(f"samples must be a positive count, got {samples}")
-    wi, wo = sample_pairs(n, "uniform", np.random.default_rng([int(seed), 1]))
+    wi, wo, weight = draw_pairs(n, pairs, np.random.default_rng([int(seed), 1]))
     f = eval_chunked(src, wi, wo, progress)
-    return SampleSet(wi, wo, f, weight=np.ones(n)), "random pairs"
+    return SampleSet(wi, wo, f, weight=weight), "random pairs"
+
+
+def draw_pairs(n: int, pairs: str, rng):
+    """``(wi, wo, weight)``: *n* random pairs by *pairs* and their solid-angle weights
+    (1 for uniform pairs; ``p_uniform / p_mixture`` for mixed ones)."""
+    if pairs == "mixed":
+        return sample_mixed_pairs(n, rng)
+    wi, wo = sample_pairs(n, "uniform", rng)
+    return wi, wo, np.ones(n)
 
 
 def _solid_angle_estimate(wi, wo):
@@ -132,7 +145,9 @@ def sample_weights(kind: str, ss: SampleSet, origin: str):
     if kind == "uniform":
         w, how = np.ones(n), "uniform"
     elif kind == "solid-angle":
-        if ss.weight is not None and origin != "random pairs":
+        if ss.weight is not None and origin == "random pairs":  # the pairs' own density
+            w, how = np.asarray(ss.weight, dtype=np.float64), "the pairs' density (exact)"
+        elif ss.weight is not None:
             w, how = np.asarray(ss.weight, dtype=np.float64), "data"
         elif origin == "random pairs":
             w, how = np.ones(n), "uniform pairs (exact)"
@@ -237,7 +252,7 @@ def prepare(src, samples, config: FitConfig, progress: bool = True) -> FitData:
     """Gather, validate and weight the samples of a fit of *src*; rotate isotropic
     measured ones (module docstring). *samples* is a :class:`SampleSet` or None
     (then ``config.samples`` decides)."""
-    ss, origin = gather(src, config.samples if samples is None else samples, config.seed, progress)
+    ss, origin = gather(src, config.samples if samples is None else samples, config.seed, progress, config.pairs)
     n_meas = len(ss)
     if n_meas == 0:
         raise FitError(f"{src.name}: the sample set is empty")

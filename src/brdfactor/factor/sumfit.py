@@ -15,6 +15,9 @@ implicit last column being a dummy unknown that is dropped) and each step solves
 :math:`(J^\top C J + R^\top R + \mu\,\mathrm{diag})\,\delta = -\nabla E`; :math:`k_d` is kept
 :math:`\ge 0` by projection, a step is accepted only if it lowers *E* (so the fit is never
 worse than where it starts: the single product, :math:`k_d = 0`, is a feasible start).
+Every iterate is also projected into what the 8-bit storage holds: each texture channel's
+log texels at most :data:`FIT_SPAN` below its maximum (``log8`` floors the rest), so the
+fitted model and its 8-bit storage agree.
 
 Starting point (:func:`initial_terms`): term 1 is the homomorphic solution of its layout on
 :math:`\log (f - k_{d,0})`; each later term is the homomorphic fit of what the earlier ones
@@ -38,6 +41,7 @@ import scipy.linalg as sl
 from .._threads import blas_threads
 from .solvers.fast import DENSE64_MAX
 from .system import gram_add, gram_finish, taps
+from .texture import LOG8_MAX_SPAN
 
 #: rows of the Levenberg–Marquardt steps (a seeded subset of the fit rows above it)
 LM_ROWS = 120_000
@@ -47,6 +51,12 @@ LM_CHUNK = 1 << 14
 MU0, MU_DOWN, MU_UP = 1e-3, 1 / 3, 4.0
 #: stop when a step lowers E by less than this fraction
 REL_TOL = 1e-5
+#: largest log range (nats) of a texture channel in the steps: the ``log8`` storage's
+#: :data:`~brdfactor.factor.texture.LOG8_MAX_SPAN` less a margin. A term may otherwise use
+#: a texture spanning e^36 under an α of 1e18, whose floored 8-bit texels (stored at most
+#: e^27.6 below the maximum) are then e^8 too bright (an RGL malachite fit: 8-bit log RMSE
+#: 5.0 against 0.63 unquantised)
+FIT_SPAN = LOG8_MAX_SPAN - 0.5
 #: the scale of the earlier terms and the floor of the residual target when a term is added
 RESIDUAL_SCALE, RESIDUAL_FLOOR = 0.7, 0.05
 
@@ -107,6 +117,17 @@ class _Taps:
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         self.kd_col = int(self.offsets[-1])
         self.n = self.kd_col + 1
+        # the log texels of each texture of each term (log α excluded), for project()
+        self.segments = [(int(o + a), int(o + b)) for o, p in zip(self.offsets, problems)
+                         for a, b in zip(p.offsets[:-1], p.offsets[1:])]
+
+    def project(self, x):
+        """*x* with every texture's log texels raised to at least its maximum minus
+        :data:`FIT_SPAN` (in place; returns *x*): the models the ``log8`` storage holds."""
+        for a, b in self.segments:
+            seg = x[a:b]
+            np.maximum(seg, seg.max() - FIT_SPAN, out=seg)
+        return x
 
     def split(self, x):
         return [x[self.offsets[k]:self.offsets[k + 1]] for k in range(len(self.parts))]
@@ -160,8 +181,9 @@ def _normal_equations(tp, xs, kd, b, c, regs):
 
 
 def _lm_channel(tp, x0, kd0, b, c, regs, steps, use_kd):
-    """Levenberg–Marquardt on one channel from ``(x0, kd0)``: ``(x, kd, objectives, accepted)``."""
-    x, kd, mu = x0.copy(), float(kd0), MU0
+    """Levenberg–Marquardt on one channel from ``(x0, kd0)``: ``(x, kd, objectives, accepted)``;
+    every iterate projected into the 8-bit storage's log range (:meth:`_Taps.project`)."""
+    x, kd, mu = tp.project(x0.copy()), float(kd0), MU0
     E = _objective(tp, tp.split(x), kd, b, c, regs)
     hist, accepted = [E], 0
     for _ in range(int(steps)):
@@ -178,7 +200,7 @@ def _lm_channel(tp, x0, kd0, b, c, regs, steps, use_kd):
             except (sl.LinAlgError, ValueError):
                 mu *= MU_UP
                 continue
-            xn = x + delta
+            xn = tp.project(x + delta)
             kdn = max(kd + float(delta[tp.kd_col]), 0.0) if use_kd else 0.0
             xn[tp.kd_col] = 0.0
             En = _objective(tp, tp.split(xn), kdn, b, c, regs)

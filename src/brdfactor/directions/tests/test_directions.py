@@ -1,11 +1,13 @@
 """Direction conversions: Rusinkiewicz round trips and invariants (property tests)."""
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from brdfactor.directions import (difference_vector, directional_albedo, from_rusinkiewicz,
                                   from_spherical, half_vector, merl_grid, sample_cosine_hemisphere,
                                   sample_pairs, sample_stratified_hemisphere,
                                   sample_uniform_hemisphere, to_rusinkiewicz, to_spherical)
+from brdfactor.directions.sampling import half_pair_density, sample_half_pairs, sample_mixed_pairs
 from brdfactor.testing import TOL
 
 angle = st.floats(0.01, np.pi / 2 - 0.01)
@@ -80,3 +82,27 @@ def test_albedo_of_lambert_is_its_albedo():
     src = open_source("lambert:albedo=0.7/0.5/0.2")
     rho = directional_albedo(src, sample_uniform_hemisphere(5, 2))
     np.testing.assert_allclose(rho, np.tile([0.7, 0.5, 0.2], (5, 1)), rtol=TOL["albedo_quad"])
+
+
+def test_mixed_pairs_sample_the_specular_peak_and_their_weights_are_the_uniform_measure():
+    """sample_mixed_pairs: every pair above the horizon and seeded; a sixth of them within
+    θh < 5° (uniform pairs: 0.4 %); weighted by p_uniform / p_mixture they estimate the same
+    integrals as uniform pairs (so their density is right), and the half-vector density
+    integrates to 1 over its own samples (E_half[p_uniform / p_half] = 1)."""
+    wi, wo, w = sample_mixed_pairs(400_000, 1)
+    assert (wi[:, 2] > 0).all() and (wo[:, 2] > 0).all()
+    again = sample_mixed_pairs(1000, 1)
+    assert again[0].tobytes() == sample_mixed_pairs(1000, 1)[0].tobytes()
+    ui, uo = sample_pairs(400_000, "uniform", seed=2)
+
+    def near(a, b):
+        return np.mean(np.arccos(np.clip(half_vector(a, b)[:, 2], -1, 1)) < np.radians(5))
+
+    assert near(wi, wo) > 0.15 and near(wi, wo) > 20 * near(ui, uo)
+    for g in (lambda a, b: a[:, 2] * b[:, 2], lambda a, b: (a[:, 0] + b[:, 0]) ** 2,
+              lambda a, b: np.ones(len(a)), lambda a, b: np.exp(4 * half_vector(a, b)[:, 2])):
+        assert np.mean(w * g(wi, wo)) == pytest.approx(np.mean(g(ui, uo)), rel=TOL["mc_mean"] * 2)
+    hi, ho, accept = sample_half_pairs(400_000, 5)
+    assert 0.5 < accept < 0.8
+    p_u = 1 / (2 * np.pi) ** 2
+    assert np.mean(p_u / half_pair_density(hi, ho, accept)) == pytest.approx(1.0, rel=TOL["mc_mean"])

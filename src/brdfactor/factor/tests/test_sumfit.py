@@ -14,6 +14,7 @@ from brdfactor.factor.data import prepare
 from brdfactor.factor.fit import _regulariser
 from brdfactor.factor.sumfit import _normal_equations, _objective, _Taps
 from brdfactor.factor.system import Problem
+from brdfactor.factor.texture import LOG8_FLOOR, LOG8_MAX_SPAN
 from brdfactor.testing import TOL
 
 MAPS = ["polar", "polar_sqrt", "polar"]
@@ -117,3 +118,23 @@ def test_sum_options_are_validated():
     with pytest.raises(InputError, match="steps"):
         FitConfig(kd=True, steps=0)
     assert callable(solve_terms)
+
+
+def test_a_sum_fit_stays_within_what_its_8bit_storage_holds():
+    """Started from a model whose sharp term's factor spans e^60 (beyond log8's e^27.6 per
+    channel), the fit ends inside what the storage holds: every texture channel within
+    LOG8_MAX_SPAN, and the 8-bit model within quantisation of the float one. (Unprojected,
+    such floored texels under a large α made an RGL malachite fit's 8-bit log RMSE 5.0,
+    against 0.63 unquantised.)"""
+    x = np.linspace(0, 1, 24)[None, :, None]
+    steep = np.exp(-60 * x) * np.ones(3)  # q2 of the sharp term: e^-60 at its far end
+    texs = [_row(24, 1), _row(24, 2), _row(24, 3), _row(24, 4), steep, _row(24, 5)]
+    model = FactoredBRDF(texs, [[0.5, 0.4, 0.3], [3.0, 2.0, 4.0]], "pqpd+pqpd", MAPS * 2, kd=(0.0, 0.0, 0.0),
+                         interpolation="log", name="steep-sum")
+    fac, _ = _fit_planted(model, kd=False, steps=3, start=model)  # LM from the unrepresentable truth
+    for t in fac.textures:
+        lt = np.log(np.maximum(t, LOG8_FLOOR)).reshape(-1, 3)
+        assert np.all(lt.max(axis=0) - lt.min(axis=0) <= LOG8_MAX_SPAN)
+    wi, wo = sample_pairs(5000, seed=2)
+    gap = np.log(fac.eval(wi, wo, quantize="log8")) - np.log(fac.eval(wi, wo))
+    assert np.sqrt(np.mean(gap ** 2)) < 0.05
