@@ -48,8 +48,11 @@ def sample_stratified_hemisphere(n_theta: int, n_phi: int, seed=0, *, jitter: bo
 
 #: the distributions of :func:`sample_pairs`
 PAIR_METHODS = ("uniform", "cosine", "stratified", "mixed")
-#: share of the pairs of ``sample_pairs(n, "mixed")`` drawn about the specular direction
-HALF_SHARE = 0.5
+#: share of the pairs of ``sample_pairs(n, "mixed")`` drawn about the specular direction (RGL
+#: chm_orange / Neural-BRDF gold-paint fits, held-out log RMSE on uniform pairs: 0.460 / 0.018 with
+#: uniform pairs, 0.468 / 0.019 at 0.15, 0.496 / 0.025 at 0.5; model peak over source peak 471 / 0.84,
+#: 0.78 / 0.95, 0.82 / 0.94)
+HALF_SHARE = 0.15
 
 
 def _half_batch(m: int, rng):

@@ -9,7 +9,8 @@ exact 8-bit storage (:func:`storage_bytes`: texels, α per term, kd, log8 consta
 
 Selection never looks at the validation data a fit reports: every candidate is fitted to
 :data:`SELECT_TRAIN` of a seeded set of :data:`SELECT_PAIRS` pairs (the source's own
-measurements for a measured source) and scored on the rest (log RMSE of the 8-bit model,
+measurements for a measured source; otherwise pairs drawn as the final fit's, by default
+:data:`AUTO_PAIRS`: a share about the specular direction) and scored on the rest (log RMSE of the 8-bit model,
 the fit's own objective); the winner is then refitted on the fit's full samples and
 validated as any fit is. Scattered measurements (CURET) keep the single layout of
 :data:`SCATTERED` (a nested CV per candidate would multiply the cost by the number of
@@ -47,6 +48,10 @@ SELECT_PAIRS, SELECT_TRAIN = 40_000, 0.8
 SELECT_STEPS = 8
 #: the winner's refit starts from its selection fit (kd or sums), with at most this many LM steps
 WARM_START, REFIT_STEPS = True, 8
+#: random pairs of an unmeasured source (selection and final fit) unless the config names them:
+#: uniform pairs leave a sharp highlight's peak texels to smoothness, which can extrapolate them
+#: 16-470x above the source's peak (RGL malachite, chm_orange: 0.8-1.3x with mixed pairs)
+AUTO_PAIRS = "mixed"
 #: candidates fitted at once (each solve is mostly compiled code that releases the GIL)
 THREADS = 2
 #: the most texels of a polar (1-D) texture (more does not lower the held-out error)
@@ -215,6 +220,8 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
         select_pairs = min(int(select_pairs), int(samples))  # a small fit selects on as few pairs
     elif samples is None and config.samples:
         select_pairs = min(int(select_pairs), int(config.samples))
+    if config.pairs is None:  # the highlight sampled (a sharp one is otherwise left to smoothness)
+        config = config.replace(pairs=AUTO_PAIRS)
     train, held = _selection_sets(src, config.seed, progress, int(select_pairs), config.pairs)
     models = {}
 

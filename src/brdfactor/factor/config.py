@@ -146,10 +146,11 @@ class FitConfig:
     samples : int or None
         Random pairs for analytic/dense sources (None: the measurements, or
         :data:`DEFAULT_SAMPLES` pairs).
-    pairs : {"uniform", "mixed"}
-        Distribution of those random pairs: uniform in solid angle (the paper), or
-        half of them about the specular direction
-        (:func:`brdfactor.directions.sampling.sample_mixed_pairs`).
+    pairs : {"uniform", "mixed"} or None
+        Distribution of those random pairs: uniform in solid angle (the paper), or a
+        share of them about the specular direction
+        (:func:`brdfactor.directions.sampling.sample_mixed_pairs`); None: uniform, and
+        mixed in :func:`brdfactor.factor.auto.auto_fit`.
     weights : {"uniform", "solid-angle", "cosine"}
     cv : int >= 2, or None (0 too)
         Report K-fold cross-validated errors (and K of ``lam="auto"``; default 5).
@@ -194,9 +195,10 @@ class FitConfig:
     samples: int | None = field(default=None, metadata=_opt(
         f"fit N random direction pairs evaluated from the source (default: the measurements, or "
         f"{DEFAULT_SAMPLES} pairs for analytic sources)", metavar="N", parse=parse_int))
-    pairs: str = field(default="uniform", metadata=_opt(
-        "distribution of the random pairs of an unmeasured source: uniform in solid angle, or mixed (half "
-        "of them about the specular direction, where sharp highlights are)", choices=lambda: PAIRS))
+    pairs: str | None = field(default=None, metadata=_opt(
+        "distribution of the random pairs of an unmeasured source: uniform in solid angle, or mixed (15 %% "
+        "of them about the specular direction, where sharp highlights are; default: mixed with --auto, "
+        "uniform otherwise)", choices=lambda: PAIRS))
     weights: str = field(default="uniform", metadata=_opt("per-sample weights", choices=lambda: WEIGHTS))
     cv: int | None = field(default=None, metadata=_opt("report K-fold cross-validation errors", metavar="K",
                                                                     parse=parse_int))
@@ -260,7 +262,7 @@ class FitConfig:
         if not isinstance(self.solver, Solver) and self.solver not in SOLVERS:
             SOLVERS[self.solver]
         for name, value, valid in (("weights", self.weights, WEIGHTS), ("invalid", self.invalid, INVALID),
-                                   ("pairs", self.pairs, PAIRS)):
+                                   ("pairs", self.pairs or "uniform", PAIRS)):
             if value not in valid:
                 raise unknown_choice(name, value, valid)
         if self.interpolation is not None and self.interpolation not in INTERPOLATIONS:

@@ -12,7 +12,7 @@ Samples
 * analytic sources, measured sources whose ``eval`` stands for a denser measurement
   than their listed points (``source.sample_fit`` False: RGL), or ``samples=N``: N
   pairs of directions, each uniform in solid angle on the hemisphere
-  (``directions.sample_pairs(N, "uniform", seed)``), or with ``pairs="mixed"`` half
+  (``directions.sample_pairs(N, "uniform", seed)``), or with ``pairs="mixed"`` a share
   of them concentrated about the specular direction
   (:func:`~brdfactor.directions.sampling.sample_mixed_pairs`: sharp highlights get
   samples), evaluated from the source; default
@@ -101,9 +101,9 @@ class FitData:
     scattered: bool
 
 
-def gather(src, samples, seed: int, progress: bool, pairs: str = "uniform"):
+def gather(src, samples, seed: int, progress: bool, pairs: str | None = None):
     """The fit's samples: ``(SampleSet, origin)`` ("measurements" | "random pairs" | "given");
-    random pairs are drawn by *pairs* (``"uniform"`` or ``"mixed"``, module docstring)."""
+    random pairs are drawn by *pairs* (``"uniform"`` (None) or ``"mixed"``, module docstring)."""
     if isinstance(samples, SampleSet):
         return samples, "given"
     if samples is None and getattr(src, "measured", False) and getattr(src, "sample_fit", True):

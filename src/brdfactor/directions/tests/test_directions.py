@@ -85,11 +85,12 @@ def test_albedo_of_lambert_is_its_albedo():
 
 
 def test_mixed_pairs_sample_the_specular_peak_and_their_weights_are_the_uniform_measure():
-    """sample_mixed_pairs: every pair above the horizon and seeded; a sixth of them within
+    """sample_mixed_pairs (half of them about the specular direction): every pair above the
+    horizon and seeded; a sixth of them within
     θh < 5° (uniform pairs: 0.4 %); weighted by p_uniform / p_mixture they estimate the same
     integrals as uniform pairs (so their density is right), and the half-vector density
     integrates to 1 over its own samples (E_half[p_uniform / p_half] = 1)."""
-    wi, wo, w = sample_mixed_pairs(400_000, 1)
+    wi, wo, w = sample_mixed_pairs(400_000, 1, share=0.5)
     assert (wi[:, 2] > 0).all() and (wo[:, 2] > 0).all()
     again = sample_mixed_pairs(1000, 1)
     assert again[0].tobytes() == sample_mixed_pairs(1000, 1)[0].tobytes()

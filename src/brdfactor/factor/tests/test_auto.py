@@ -103,3 +103,28 @@ def test_a_sum_model_gives_back_the_unknowns_it_was_built_from():
     np.testing.assert_allclose(again.eval(wi, wo), fac.eval(wi, wo), rtol=1e-12)
     with pytest.raises(InputError, match="not of this fit's layout"):
         term_unknowns(fac, Problem.make("pqpd+pqpd", maps, [8] * 6))
+
+
+def test_auto_samples_a_sharp_measured_highlight_instead_of_extrapolating_it():
+    """RGL malachite's highlight is ~1° wide (peak 7.5e5 sr⁻¹): uniform pairs almost never land
+    on it, and smoothness alone sets its texels (here 0.1x the peak, near-peak log RMSE 4.0).
+    fit --auto's default pairs (mixed) sample it: the 8-bit model's peak within 2x of the
+    source's and its near-peak log RMSE below 1.5 (measured 0.73x and 0.91)."""
+    from brdfactor.directions.rusinkiewicz import from_rusinkiewicz
+    from brdfactor.testing import shared_path
+
+    src = open_source(str(shared_path("rgl", "cc_green_malachite_rgb.bsdf")))
+    rng = np.random.default_rng(0)
+    n = 20000
+    wi, wo = from_rusinkiewicz(rng.random(n) ** 2 * 0.1, rng.random(n) * 2 * np.pi, rng.random(n) * 1.2,
+                               rng.random(n) * 2 * np.pi)  # θh < 5.7°, densest at the peak
+    keep = (wi[:, 2] > 0.05) & (wo[:, 2] > 0.05)
+    wi, wo = wi[keep], wo[keep]
+    f = src.eval(wi, wo)
+    cand = [c for c in candidates(True, DEFAULT_BUDGET) if c.label.startswith("kd + pqpd+hd [")][:1]
+    fac = auto_fit(src, FitConfig(samples=40000, validation=0, steps=8), select_pairs=8000, progress=False,
+                   candidates_=cand)
+    g = fac.eval(wi, wo, quantize="log8")
+    pos = f > 0
+    assert 0.5 < g.max() / f.max() < 2.0
+    assert np.sqrt(np.mean((np.log(g[pos]) - np.log(f[pos])) ** 2)) < 1.5
