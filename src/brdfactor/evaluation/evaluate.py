@@ -38,9 +38,10 @@ both shaded on the CPU (:func:`~brdfactor.render.reference.shade_gbuffer`) with 
 source and with the approximation (its 8-bit storage, negative values clamped to 0 as a
 display would) under the fixed camera :data:`CAMERA` and lights :data:`LIGHTS`. For a
 scattered source the reference image shades its interpolant — and the separable
-baselines are *fitted* to that interpolant (sampled on their texel grid) while the
-homomorphic fit sees only the measurements, so there the image metrics favour the
-baselines; the held-out BRDF metrics are the fair comparison.
+baselines are *fitted* to that interpolant (sampled on their texel grid), while the
+homomorphic fits see the measurements (``best``: plus down-weighted pairs of the
+interpolant, :func:`brdfactor.factor.auto.fit_scattered`), so there the image metrics
+favour the baselines; the held-out BRDF metrics are the fair comparison.
 """
 from __future__ import annotations
 
