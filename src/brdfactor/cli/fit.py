@@ -85,13 +85,17 @@ def config_from_args(args) -> FitConfig:
     return FitConfig(**given)
 
 
+def _pairs(r) -> str:
+    return f", {r.pairs}" if getattr(r, "pairs", None) else ""
+
+
 def summary(fac) -> str:
     """Human-readable summary of a fit's :class:`~brdfactor.factor.report.FitReport`."""
     r = fac.report
     names = fac.layout.texture_names
     sizes = ", ".join(f"{nm} {h}x{w}" for nm, (h, w) in zip(names, r.resolutions))
     lines = [f"{r.source}: layout {r.layout} ({sizes}), map {', '.join(sorted(set(r.maps)))}, "
-             f"lambda {r.lam:.3g}, solver {r.solver}, {r.samples} samples ({r.origin}), weights {r.weights}, "
+             f"lambda {r.lam:.3g}, solver {r.solver}, {r.samples} samples ({r.origin}{_pairs(r)}), weights {r.weights}, "
              f"interpolation {r.interpolation} ({fac.storage_8bit} at 8 bits)"]
     ic = r.invalid_counts
     lines.append(f"  invalid values: {ic.get('invalid_total', 0)} (nan {ic.get('nan', 0)}, negative "

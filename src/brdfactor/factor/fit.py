@@ -469,6 +469,7 @@ def fit(source, config: FitConfig | None = None, *, samples=None, progress: bool
         solver=result.solver, weights=config.weights, weights_how=data.weights_how, invalid=config.invalid,
         seed=int(config.seed), refine=int(config.refine), interpolation=config.model_interpolation,
         samples=int(data.n_samples), rows=int(len(data.samples)), rotation_copies=data.copies,
-        invalid_counts=data.counts, errors=err, times=times, solve=result.to_dict(), cv=cv_report)
+        invalid_counts=data.counts, errors=err, times=times, solve=result.to_dict(), cv=cv_report,
+        pairs=(config.pairs or "uniform") if data.origin == "random pairs" else None)
     fac.meta.update(report.to_meta())
     return fac

@@ -55,6 +55,8 @@ class FitReport:
         The λ selection's cross-validation (``lams``, ``log_rmse``, ``best``, ...) and/or
         ``at_lam``: the K-fold errors at the λ used.
     lam_scaling : str
+    pairs : {"uniform", "mixed"} or None
+        How the random pairs were drawn (None: the samples were measurements or given).
     """
 
     source: str
@@ -80,11 +82,12 @@ class FitReport:
     solve: dict
     cv: dict | None = None
     lam_scaling: str = LAM_SCALING
+    pairs: str | None = None
 
     #: the order of the keys in ``meta`` (as brdfactor 0.2 wrote them)
     META_KEYS = ("source", "origin", "layout", "maps", "resolutions", "lam", "lam_requested", "lam_scaling",
                  "solver", "weights", "weights_how", "invalid", "seed", "refine", "interpolation", "samples",
-                 "rows", "rotation_copies", "invalid_counts", "errors", "times", "solve", "cv")
+                 "rows", "rotation_copies", "invalid_counts", "errors", "times", "solve", "cv", "pairs")
 
     def to_meta(self) -> dict:
         """The report as the model's ``meta`` dict (the keys of :attr:`META_KEYS`, in order)."""
