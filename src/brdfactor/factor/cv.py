@@ -105,9 +105,9 @@ def holdout_rows(data, n_holdout: int, seed) -> tuple:
 
 @dataclass
 class HoldoutSplit:
-    """The normal equations of a fit's samples accumulated as two parts, the held-out
-    rows and the rest, in one pass: ``full = train + test`` solves the fit, ``train``
-    the held-out refit (:func:`holdout_errors`), so validating costs a second Cholesky,
+    """The normal equations of a fit's samples and of its held-out refit from one pass
+    over the samples: ``full`` solves the fit, ``train = full - (held-out rows)`` the
+    held-out refit (:func:`holdout_errors`), so validating costs a second Cholesky,
     not a second pass over the data."""
 
     test: np.ndarray
@@ -121,11 +121,12 @@ class HoldoutSplit:
 def holdout_split(problem, data, n_holdout: int, seed) -> HoldoutSplit:
     """Accumulate the :class:`HoldoutSplit` of *data* (see :func:`holdout_errors`)."""
     test, k = holdout_rows(data, n_holdout, seed)
-    keep = np.ones(len(data), dtype=bool)
-    keep[test] = False
-    ne_train = normal_equations(problem, data, rows=keep)
-    ne_full = ne_train + normal_equations(problem, data, rows=~keep)
-    return HoldoutSplit(test, k, ne_train, ne_full)
+    fold = np.zeros(len(data), dtype=bool)
+    fold[test] = True
+    # one pass: each chunk's taps computed once, the chunk scattered whole into the fit's
+    # equations and its fold's columns into the fold's; the refit's are the difference
+    ne_full, ne_test = normal_equations(problem, data, fold=fold)
+    return HoldoutSplit(test, k, ne_full - ne_test, ne_full)
 
 
 def holdout_errors(problem, data, lam: float, n_holdout: int, seed, build, split: HoldoutSplit | None = None) -> dict:

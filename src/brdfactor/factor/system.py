@@ -456,16 +456,25 @@ class NormalEquations:
         return NormalEquations(self.G + other.G, corr, self.r + other.r, self.weight + other.weight,
                                self.n_samples + other.n_samples)
 
+    def __sub__(self, other: NormalEquations) -> NormalEquations:
+        """The normal equations of this row set without the rows of *other* (a subset of
+        them): a held-out refit's system is the fit's less its fold's."""
+        corr = [a if b is None else (-b).tocsr() if a is None else (a - b).tocsr()
+                for a, b in zip(self.corr, other.corr)]
+        return NormalEquations(self.G - other.G, corr, self.r - other.r, self.weight - other.weight,
+                               self.n_samples - other.n_samples)
+
+
 
 #: largest extra Gram copy (bytes) that a second accumulation thread may hold
 _THREAD_GRAM_BYTES = 128 << 20
 
 
-def _accumulation_threads(n: int, n_chunks: int) -> int:
-    """Threads for the streaming pass: one per core (at most 2 here), but only while a
-    private Gram per thread stays small (so 64² pqp, a 537 MB Gram, keeps one)."""
+def _accumulation_threads(n: int, n_chunks: int, grams: int = 1) -> int:
+    """Threads for the streaming pass: one per core (at most 2 here), but only while the
+    *grams* private Grams per thread stay small (so 64² pqp, a 537 MB Gram, keeps one)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if n * n * 8 > _THREAD_GRAM_BYTES or n_chunks < 2:
+    if grams * n * n * 8 > _THREAD_GRAM_BYTES or n_chunks < 2:
         return 1
     return max(1, min(cores, 4, n_chunks))
 
@@ -501,9 +510,33 @@ def _row_classes(data: Samples):
     return c_shared, partial, used
 
 
-def _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress):
+def _scatter_chunk(acc, n, idx, w, cb, cs, fused, all_shared, unit) -> None:
+    """Add one chunk's rows (taps ``idx``/``w``, ``cb = c·b``, shared weights ``cs``) into
+    the accumulators ``acc = (S, D, r)``."""
+    S_, D_, r_ = acc
+    if not fused:
+        gram_add(S_, D_, idx, w, cs)
+        for ch in range(3):
+            rhs_add(r_[:, ch], idx, w, cb[:, ch])
+        return
+    ii = idx.astype(_index_dtype(n))
+    if all_shared:  # every row shared: no row to drop
+        _gram_scatter(S_, D_, ii, w, w if unit else w * cs, float(cs.sum()))
+    else:
+        keep = cs > 0
+        if keep.any():
+            wk = w[:, keep]
+            ck = cs[keep]
+            _gram_scatter(S_, D_, np.ascontiguousarray(ii[:, keep]), wk, wk if unit else wk * ck, float(ck.sum()))
+    _rhs_add3(r_, ii, w, cb)
+
+
+def _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress, fold=None):
     """Add the shared Gram (S, D) and right-hand sides r of the used rows into
-    ``parts[k] = (S, D, r)``, the chunks shared out between ``len(parts)`` threads."""
+    ``parts[k] = (S, D, r)``, the chunks shared out between ``len(parts)`` threads. With
+    *fold* ((N,) bool), ``parts[k] = ((S, D, r) of all rows, (S, D, r) of the fold's)``:
+    each chunk's taps are computed once, the whole chunk scattered into the first and its
+    fold columns into the second."""
     n = problem.n_unknowns
     n_threads = len(parts)
     starts = list(range(0, len(data) if used is None else used.size, chunk))
@@ -516,29 +549,16 @@ def _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress):
     del cs_used
 
     def work(k):
-        S_, D_, r_ = parts[k]
         for s in starts[k::n_threads]:
             sl = slice(s, s + chunk) if used is None else used[s:s + chunk]
             idx, w = taps(problem, data.wi[sl], data.wo[sl])
             cb = data.c[sl] * data.b[sl]
-            if fused:
-                ii = idx.astype(_index_dtype(n))
-                cs = c_shared[sl]
-                if all_shared:  # every row shared: no row to drop
-                    wc = w if unit else w * cs
-                    _gram_scatter(S_, D_, ii, w, wc, float(cs.sum()))
-                else:
-                    keep = cs > 0
-                    if keep.any():
-                        wk = w[:, keep]
-                        ck = cs[keep]
-                        _gram_scatter(S_, D_, np.ascontiguousarray(ii[:, keep]), wk,
-                                      wk if unit else wk * ck, float(ck.sum()))
-                _rhs_add3(r_, ii, w, cb)
-            else:
-                gram_add(S_, D_, idx, w, c_shared[sl])
-                for ch in range(3):
-                    rhs_add(r_[:, ch], idx, w, cb[:, ch])
+            cs = c_shared[sl]
+            _scatter_chunk(parts[k] if fold is None else parts[k][0], n, idx, w, cb, cs, fused, all_shared, unit)
+            f = None if fold is None else fold[sl]
+            if f is not None and f.any():
+                _scatter_chunk(parts[k][1], n, np.ascontiguousarray(idx[:, f]), np.ascontiguousarray(w[:, f]),
+                               cb[f], cs[f], fused, all_shared, unit)
             if progress is not None:
                 progress.update(idx.shape[1])
 
@@ -565,8 +585,22 @@ def _corrections(problem, data, partial) -> list:
     return corr
 
 
+def _zeros(n: int):
+    return np.zeros((n, n)), np.zeros(n), np.zeros((n, 3))
+
+
+def _sum_parts(parts):
+    """The accumulators of the first thread, with the others' added in."""
+    S, D, r = parts[0]
+    for S_, D_, r_ in parts[1:]:
+        S += S_
+        D += D_
+        r += r_
+    return S, D, r
+
+
 def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, progress=None,
-                     rows: np.ndarray | None = None) -> NormalEquations:
+                     rows: np.ndarray | None = None, fold: np.ndarray | None = None):
     """Accumulate :class:`NormalEquations` in one streaming pass over *data*.
 
     Memory: the dense ``(n, n)`` Gram (n unknowns) plus one chunk of taps, whatever
@@ -575,7 +609,9 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
     into sparse per-channel corrections (memory ∝ their number: meant for the few
     masked values of real data). *progress* is an optional tqdm bar advanced by samples.
     *rows*: an (N,) bool mask, the rows to accumulate (all by default; a mask saves
-    copying a subset of the data).
+    copying a subset of the data). *fold*: an (N,) bool mask; then the same pass returns
+    ``(equations of all rows, equations of the fold)`` (a fit's and its held-out fold's,
+    :func:`brdfactor.factor.cv.holdout_split`).
     """
     n = problem.n_unknowns
     c_shared, partial, used = _row_classes(data)
@@ -592,14 +628,26 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
     if progress is not None and used is not None:
         progress.update(len(data) - used.size)
     n_chunks = len(range(0, len(data) if used is None else used.size, chunk))
-    n_threads = _accumulation_threads(n, n_chunks)
-    S, D, r = np.zeros((n, n)), np.zeros(n), np.zeros((n, 3))
-    parts = [(S, D, r)] + [(np.zeros((n, n)), np.zeros(n), np.zeros((n, 3))) for _ in range(n_threads - 1)]
-    _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress)
-    for S_, D_, r_ in parts[1:]:
-        S += S_
-        D += D_
-        r += r_
+    n_threads = _accumulation_threads(n, n_chunks, 1 if fold is None else 2)
+    if fold is None:
+        parts = [_zeros(n) for _ in range(n_threads)]
+        _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress)
+        S, D, r = _sum_parts(parts)
+        del parts
+        return NormalEquations(gram_finish(S, D), _corrections(problem, data, partial), r, weight, n_rows)
+    if rows is not None:
+        raise ValueError("normal_equations: give rows or fold, not both")
+    fold = np.asarray(fold, dtype=bool)
+    counted = np.ones(len(data), dtype=bool)
+    if used is not None:  # rows valid in no channel are not counted (as with rows=)
+        counted[:] = False
+        counted[used] = True
+    parts = [(_zeros(n), _zeros(n)) for _ in range(n_threads)]
+    _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress, fold)
+    S, D, r = _sum_parts([p[0] for p in parts])
+    whole = NormalEquations(gram_finish(S, D), _corrections(problem, data, partial), r, weight, n_rows)
+    S, D, r = _sum_parts([p[1] for p in parts])
     del parts
-    G = gram_finish(S, D)
-    return NormalEquations(G, _corrections(problem, data, partial), r, weight, n_rows)
+    part = NormalEquations(gram_finish(S, D), _corrections(problem, data, partial & fold), r,
+                           data.c[fold].sum(axis=0), int(np.count_nonzero(fold & counted)))
+    return whole, part

@@ -169,8 +169,8 @@ def test_the_fit_and_its_held_out_refit_share_one_pass_and_agree_with_two(monkey
 
 
 def test_normal_equations_of_disjoint_row_sets_add_up():
-    """G, r and the weights of rows A plus those of rows B are those of A ∪ B (masked
-    values included: their per-channel corrections add too)."""
+    """G, r and the weights of rows A plus those of rows B are those of A ∪ B, and those of
+    A ∪ B less B's are A's (masked values included: their per-channel corrections add too)."""
     from brdfactor.directions import sample_pairs
     from brdfactor.factor.system import Problem, Samples, normal_equations
 
@@ -190,3 +190,14 @@ def test_normal_equations_of_disjoint_row_sets_add_up():
     assert parts.corr[1] is None and whole.corr[1] is None  # rows valid in channels 0 and 2 only
     for ch in (0, 2):
         np.testing.assert_allclose(parts.corr[ch].toarray(), whole.corr[ch].toarray(), rtol=1e-12, atol=1e-9)
+    # the one-pass split of holdout_split: (all rows, the fold) together, and all less the fold
+    # is the rest
+    both, fold = normal_equations(prob, data, fold=mask, chunk=500)  # several chunks, both threads
+    rest = normal_equations(prob, data, rows=~mask)
+    for got, want in ((both, whole), (fold, normal_equations(prob, data, rows=mask)), (both - fold, rest)):
+        np.testing.assert_allclose(got.G, want.G, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(got.r, want.r, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(got.weight, want.weight, rtol=1e-12)
+        assert got.n_samples == want.n_samples
+        for ch in (0, 2):
+            np.testing.assert_allclose(got.corr[ch].toarray(), want.corr[ch].toarray(), rtol=1e-12, atol=1e-9)
