@@ -144,6 +144,12 @@ def plot(records, path) -> None:
     import matplotlib.pyplot as plt
 
     sources = list(dict.fromkeys(r["source"] for r in records))
+    # one colour per method in every panel, and one legend of them all (a method may be
+    # missing from a panel: npf fits isotropic sources only)
+    methods = list(dict.fromkeys(r["method"] for r in records))
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colour = {m: cycle[i % len(cycle)] for i, m in enumerate(methods)}
+    handles = {}
     fig, axes = plt.subplots(1, len(sources), figsize=(4.2 * len(sources), 3.6), squeeze=False)
     for ax, s in zip(axes[0], sources):
         rs = [r for r in records if r["source"] == s]
@@ -152,14 +158,15 @@ def plot(records, path) -> None:
             x, y = zip(*pts)
             style = dict(marker="o", lw=2.2) if m == "best" else (dict(marker="s", lw=1) if m not in FIXED
                                                                 else dict(marker="*", ms=10, ls="none"))
-            ax.plot(x, y, label=m, **style)
+            handles[m] = ax.plot(x, y, label=m, color=colour[m], **style)[0]
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("bytes (8-bit storage)")
         ax.set_title(s, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("log RMSE (fresh pairs)")
-    axes[0][-1].legend(fontsize=7)
+    axes[0][-1].legend([handles[m] for m in methods if m in handles], [m for m in methods if m in handles],
+                       fontsize=7)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
