@@ -145,12 +145,11 @@ def sample_weights(kind: str, ss: SampleSet, origin: str):
     if kind == "uniform":
         w, how = np.ones(n), "uniform"
     elif kind == "solid-angle":
-        if ss.weight is not None and origin == "random pairs":  # the pairs' own density
-            w, how = np.asarray(ss.weight, dtype=np.float64), "the pairs' density (exact)"
+        if origin == "random pairs":  # p_uniform / p_pairs: 1 for uniform pairs
+            w = np.ones(n) if ss.weight is None else np.asarray(ss.weight, dtype=np.float64)
+            how = "uniform pairs (exact)" if np.all(w == 1) else "the pairs' density (exact)"
         elif ss.weight is not None:
             w, how = np.asarray(ss.weight, dtype=np.float64), "data"
-        elif origin == "random pairs":
-            w, how = np.ones(n), "uniform pairs (exact)"
         else:
             w, how = _solid_angle_estimate(ss.wi, ss.wo), "8-NN estimate"
     else:  # "cosine" (FitConfig validated the name)

@@ -62,7 +62,8 @@ def test_auto_keeps_the_least_held_out_error_and_refits_it(monkeypatch):
     assert auto["selected"] == best["label"] and best["label"] in auto["why"]
     assert fac.storage_bytes(8) <= 900
     # without the warm start, the model is exactly that candidate refitted with the final options
-    again = fit(src, cfg.replace(**best["options"]), progress=False)
+    # (on auto's default pairs)
+    again = fit(src, cfg.replace(pairs=automod.AUTO_PAIRS, **best["options"]), progress=False)
     wi = np.array([[0.3, 0.1, 0.948683], [0.0, 0.6, 0.8]])
     wo = np.array([[-0.2, 0.2, 0.959166], [0.5, 0.0, 0.866025]])
     np.testing.assert_array_equal(fac.eval(wi, wo), again.eval(wi, wo))

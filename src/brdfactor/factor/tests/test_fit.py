@@ -203,6 +203,8 @@ def test_weights_options():
     assert a.meta["weights_how"] == "data"
     b = fit(Blinn(), resolution=8, samples=4000, weights="solid-angle", **FAST)
     assert b.meta["weights_how"].startswith("uniform pairs")
+    m = fit(Blinn(), resolution=8, samples=4000, weights="solid-angle", pairs="mixed", **FAST)
+    assert m.meta["weights_how"] == "the pairs' density (exact)" and m.meta["pairs"] == "mixed"
     s2 = _sampleset(4000)
     c = fit(s2, resolution=8, weights="solid-angle", **FAST)
     assert c.meta["weights_how"] == "8-NN estimate"
