@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import unknown_choice
 from .rusinkiewicz import from_rusinkiewicz
-from .spherical import from_spherical
+from .spherical import from_spherical, half_vector
 
 
 def _rng(seed):
@@ -107,8 +107,7 @@ def half_pair_density(wi: np.ndarray, wo: np.ndarray, accept: float) -> np.ndarr
               p_h = \frac{1}{\sqrt{2\pi\theta_h}\; 2\pi \sin\theta_h}, \quad
               p_d = \frac{1}{2\pi}.
     """
-    h = wi + wo
-    h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+    h = half_vector(wi, wo)
     cos_d = np.clip(np.einsum("ij,ij->i", wi, h), 1e-12, 1.0)
     sin_h = np.hypot(h[:, 0], h[:, 1])
     theta_h = np.maximum(np.arctan2(sin_h, h[:, 2]), 1e-12)

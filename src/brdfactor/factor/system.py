@@ -465,7 +465,6 @@ class NormalEquations:
                                self.n_samples - other.n_samples)
 
 
-
 #: largest extra Gram copy (bytes) that a second accumulation thread may hold
 _THREAD_GRAM_BYTES = 128 << 20
 
@@ -613,6 +612,8 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
     ``(equations of all rows, equations of the fold)`` (a fit's and its held-out fold's,
     :func:`brdfactor.factor.cv.holdout_split`).
     """
+    if rows is not None and fold is not None:
+        raise ValueError("normal_equations: give rows or fold, not both")
     n = problem.n_unknowns
     c_shared, partial, used = _row_classes(data)
     weight, n_rows = data.weight_total, len(data)
@@ -635,13 +636,7 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
         S, D, r = _sum_parts(parts)
         del parts
         return NormalEquations(gram_finish(S, D), _corrections(problem, data, partial), r, weight, n_rows)
-    if rows is not None:
-        raise ValueError("normal_equations: give rows or fold, not both")
     fold = np.asarray(fold, dtype=bool)
-    counted = np.ones(len(data), dtype=bool)
-    if used is not None:  # rows valid in no channel are not counted (as with rows=)
-        counted[:] = False
-        counted[used] = True
     parts = [(_zeros(n), _zeros(n)) for _ in range(n_threads)]
     _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress, fold)
     S, D, r = _sum_parts([p[0] for p in parts])
@@ -649,5 +644,7 @@ def normal_equations(problem: Problem, data: Samples, *, chunk: int = CHUNK, pro
     S, D, r = _sum_parts([p[1] for p in parts])
     del parts
     part = NormalEquations(gram_finish(S, D), _corrections(problem, data, partial & fold), r,
-                           data.c[fold].sum(axis=0), int(np.count_nonzero(fold & counted)))
+                           data.c[fold].sum(axis=0),
+                           # rows valid in no channel are not counted (as with rows=)
+                           int(np.count_nonzero(fold if used is None else fold[used])))
     return whole, part
