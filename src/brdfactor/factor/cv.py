@@ -241,11 +241,8 @@ def prior_refit(problem, data, prior, weight: float, build, cache: dict | None =
             if key not in cache:
                 cache[key] = normal_equations(problem, prior(train))
             ne_p = cache[key]
-            s = weight * float(np.mean(ne.weight)) / float(np.mean(ne_p.weight))
-            corr = [a if b is None else (b * s) if a is None else (a + b * s).tocsr()
-                    for a, b in zip(ne.corr, ne_p.corr)]
-            ne = NormalEquations(ne.G + s * ne_p.G, corr, ne.r + s * ne_p.r, ne.weight + s * ne_p.weight,
-                                 ne.n_samples + ne_p.n_samples)  # ne + scale_equations(ne_p, s), one copy
+            # ne + scale_equations(ne_p, s), in one copy
+            ne = ne.plus(ne_p, weight * float(np.mean(ne.weight)) / float(np.mean(ne_p.weight)))
         observed = observed_unknowns(ne)
         for lam in lams:
             X, _ = solve_normal(ne, Regulariser(problem, lam, float(np.mean(ne.weight))))

@@ -452,17 +452,25 @@ class NormalEquations:
         """The normal equations of the union of two disjoint row sets (sums of their Grams,
         corrections, right-hand sides and weights): a fit and its held-out refit share
         one pass over the data (:func:`brdfactor.factor.cv.holdout_split`)."""
-        corr = [a if b is None else b if a is None else (a + b).tocsr() for a, b in zip(self.corr, other.corr)]
-        return NormalEquations(self.G + other.G, corr, self.r + other.r, self.weight + other.weight,
-                               self.n_samples + other.n_samples)
+        return self.plus(other, 1.0)
 
     def __sub__(self, other: NormalEquations) -> NormalEquations:
         """The normal equations of this row set without the rows of *other* (a subset of
         them): a held-out refit's system is the fit's less its fold's."""
-        corr = [a if b is None else (-b).tocsr() if a is None else (a - b).tocsr()
+        return self.plus(other, -1.0)
+
+    def plus(self, other: NormalEquations, s: float) -> NormalEquations:
+        """This system plus *s* × *other* (every weight of *other*'s rows scaled by *s*),
+        in one copy; its rows are added (s > 0) or taken out (s < 0) of the count."""
+        s = float(s)
+
+        def axpy(a, b):  # a + s b without a scaled temporary for s = ±1 (a Gram is large)
+            return a + b if s == 1 else a - b if s == -1 else a + s * b
+
+        corr = [a if b is None else (b * s).tocsr() if a is None else axpy(a, b).tocsr()
                 for a, b in zip(self.corr, other.corr)]
-        return NormalEquations(self.G - other.G, corr, self.r - other.r, self.weight - other.weight,
-                               self.n_samples - other.n_samples)
+        return NormalEquations(axpy(self.G, other.G), corr, axpy(self.r, other.r), axpy(self.weight, other.weight),
+                               self.n_samples + (other.n_samples if s > 0 else -other.n_samples))
 
 
 #: largest extra Gram copy (bytes) that a second accumulation thread may hold
