@@ -267,10 +267,11 @@ def select_prior(problem, data, prior, lams, weights, k: int, seed, build, progr
     return float(lams[li]), float(weights[wi]), rep
 
 
-def select_lambda(problem, data, k: int, seed, build, grid=None, progress=None):
-    """λ minimising the pooled held-out log RMSE over *grid*; returns ``(lam, report)``."""
+def select_lambda(problem, data, k: int, seed, build, grid=None, progress=None, refit=None):
+    """λ minimising the pooled held-out log RMSE over *grid* (of :func:`cross_validate`'s
+    *refit* when given); returns ``(lam, report)``."""
     grid = LAM_GRID if grid is None else grid
-    rep = cross_validate(problem, data, grid, k, seed, build, progress)
+    rep = cross_validate(problem, data, grid, k, seed, build, progress, refit=refit)
     scores = np.asarray(rep["log_rmse"])
     best = int(np.nanargmin(scores))
     rep["best"] = best

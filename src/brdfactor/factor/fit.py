@@ -131,18 +131,14 @@ def choose_lambda(problem, data: FitData, config: FitConfig, build, progress: bo
     """λ of the fit: ``config.lam``, or with ``"auto"`` the minimiser of the K-fold held-out
     log RMSE over ``config.lam_grid`` (:func:`brdfactor.factor.cv.select_lambda`, K =
     ``config.cv`` or 5; with *refit*, e.g. :func:`sum_refit` for kd or a sum of products on
-    scattered data, :func:`brdfactor.factor.cv.cross_validate` of those refits). Returns
+    scattered data, the CV of those refits). Returns
     ``(lam, cv_report or None)``."""
     if config.lam != "auto":
         return float(config.lam), None
     grid = config.lam_grid or LAM_GRID
     k = int(config.cv or 5)
     with progress_bar(progress, k * len(grid), "choosing λ by CV") as bar:
-        if refit is None:
-            return select_lambda(problem, data.samples, k, config.seed, build, grid, bar)
-        rep = cross_validate(problem, data.samples, grid, k, config.seed, build, bar, refit=refit)
-    rep["best"] = int(np.nanargmin(np.asarray(rep["log_rmse"])))
-    return rep["lams"][rep["best"]], rep
+        return select_lambda(problem, data.samples, k, config.seed, build, grid, bar, refit=refit)
 
 
 def sum_refit(problem, data: FitData, config: FitConfig, build):
