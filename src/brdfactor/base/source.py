@@ -182,15 +182,16 @@ class BRDFSource(abc.ABC):
         return self._eval_above_horizon(self._eval, wi, wo, check)
 
     @staticmethod
-    def _eval_above_horizon(fn, wi, wo, check: bool) -> np.ndarray:
-        """Validate (if *check*), then ``fn(wi, wo)`` on the pairs above the horizon, 0 elsewhere."""
+    def _eval_above_horizon(fn, wi, wo, check: bool, width: int = 3) -> np.ndarray:
+        """Validate (if *check*), then ``fn(wi, wo)`` ((m, *width*)) on the pairs above the
+        horizon, 0 elsewhere."""
         if check:
             wi, wo = check_directions(wi, wo)
         else:
             wi = np.asarray(wi, dtype=np.float64).reshape(-1, 3)
             wo = np.asarray(wo, dtype=np.float64).reshape(-1, 3)
         up = (wi[:, 2] > 0) & (wo[:, 2] > 0)
-        out = np.zeros((wi.shape[0], 3), dtype=np.float64)
+        out = np.zeros((wi.shape[0], width), dtype=np.float64)
         if up.all():
             out[:] = fn(wi, wo)
         elif up.any():

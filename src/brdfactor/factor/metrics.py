@@ -44,41 +44,66 @@ def errors(f_hat: np.ndarray, f: np.ndarray, valid: np.ndarray | None = None, wi
     """
     f_hat = np.asarray(f_hat, dtype=np.float64)
     f = np.asarray(f, dtype=np.float64)
-    ok = np.isfinite(f) & (f > 0)
+    f_hat, f = f_hat.reshape(len(f_hat), -1), f.reshape(len(f), -1)
+    with np.errstate(invalid="ignore"):
+        ok = (f > 0) & (f < np.inf) & np.isfinite(f_hat)
     if valid is not None:
-        ok &= valid
-    ok &= np.isfinite(f_hat)
-    n = int(ok.sum())
+        ok &= np.asarray(valid, dtype=bool).reshape(ok.shape)
+    n = int(np.count_nonzero(ok))
     if n == 0:
         return {"count": 0, "rel_rms": float("nan"), "log_rmse": float("nan"),
                 "cos_rmse": float("nan"), "max_rel": float("nan"), "rel_rms_trim": float("nan")}
-    rel = (f_hat[ok] - f[ok]) / f[ok]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lg = np.log(np.maximum(f_hat[ok], 1e-300)) - np.log(f[ok])
-    out = {"count": n, "rel_rms": float(np.sqrt(np.mean(rel ** 2))),
-           "log_rmse": float(np.sqrt(np.mean(lg ** 2))), "max_rel": float(np.max(np.abs(rel))),
-           "rel_rms_trim": trimmed_rel_rms(f_hat, f, ok)}
+    # on the whole arrays with the invalid entries set to 1 (error 0): no boolean gathers
+    fs, hs = np.where(ok, f, 1.0), np.where(ok, f_hat, 1.0)
+    d = hs - fs
+    e = d / fs
+    sq = e * e
+    lg = np.log(np.maximum(hs, 1e-300))
+    lg -= np.log(fs)
+    out = {"count": n, "rel_rms": float(np.sqrt(sq.sum() / n)),
+           "log_rmse": float(np.sqrt(np.einsum("ij,ij->", lg, lg) / n)), "max_rel": float(np.abs(e).max()),
+           "rel_rms_trim": _trimmed(sq, ok, n, TRIM_FRACTION)}
     if wi is not None and wo is not None:
         c = np.clip(wi[:, 2], 0, 1) * np.clip(wo[:, 2], 0, 1)
-        c = np.broadcast_to(c[:, None], f.shape)[ok]
-        out["cos_rmse"] = float(np.sqrt(np.sum(c * (f_hat[ok] - f[ok]) ** 2) / max(c.sum(), 1e-300)))
+        den = float(c @ _row_sum(ok))
+        out["cos_rmse"] = float(np.sqrt(float(c @ _row_sum(d * d)) / max(den, 1e-300)))
     return out
+
+
+def _row_sum(a: np.ndarray) -> np.ndarray:
+    """Row sums of an (N, C) array as float64, column by column (reductions over a
+    3-wide row axis are slow)."""
+    out = a[:, 0].astype(np.float64)
+    for j in range(1, a.shape[1]):
+        out += a[:, j]
+    return out
+
+
+def _trimmed(sq: np.ndarray, ok: np.ndarray, n: int, fraction: float) -> float:
+    """``rel_rms_trim`` from the squared relative errors *sq* (N, C) (0 off *ok*) of *n*
+    valid entries."""
+    cnt = _row_sum(ok)
+    rows = cnt > 0
+    k = int(np.floor(float(fraction) * np.count_nonzero(rows) + 1e-9))
+    if k == 0:  # nothing to drop: exactly rel_rms
+        return float(np.sqrt(sq.sum() / n))
+    ssum, cnt = _row_sum(sq)[rows], cnt[rows]
+    # the len - k smallest per-pair mean squares (a selection: no full sort)
+    keep = np.argpartition(ssum / cnt, len(cnt) - k - 1)[:len(cnt) - k]  # 1 <= k < len(cnt)
+    return float(np.sqrt(ssum[keep].sum() / cnt[keep].sum()))
 
 
 def trimmed_rel_rms(f_hat: np.ndarray, f: np.ndarray, ok: np.ndarray, fraction: float = TRIM_FRACTION) -> float:
     """``rel_rms_trim`` of the module docstring: relative RMS over the valid entries *ok*
     ((N, C) bool, at least one) of the pairs left after dropping the ``floor(fraction · P)``
     pairs of largest own relative RMS (P: the pairs with a valid entry)."""
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        sq = np.where(ok, ((f_hat - f) / f) ** 2, 0.0)
-    k = int(np.floor(float(fraction) * np.count_nonzero(ok.reshape(len(ok), -1).any(axis=1)) + 1e-9))
-    if k == 0:  # nothing to drop: exactly rel_rms
-        return float(np.sqrt(np.mean(sq[ok])))
-    sq, cnt = sq.reshape(len(sq), -1), ok.reshape(len(ok), -1).sum(axis=1)
-    rows = cnt > 0
-    ssum, cnt = sq[rows].sum(axis=1), cnt[rows]
-    keep = np.argsort(ssum / cnt, kind="stable")[:len(cnt) - k]
-    return float(np.sqrt(ssum[keep].sum() / cnt[keep].sum()))
+    f_hat = np.asarray(f_hat, dtype=np.float64)
+    f = np.asarray(f, dtype=np.float64)
+    ok = np.asarray(ok, dtype=bool)
+    f_hat, f, ok = f_hat.reshape(len(f_hat), -1), f.reshape(len(f), -1), ok.reshape(len(ok), -1)
+    fs = np.where(ok, f, 1.0)
+    e = (np.where(ok, f_hat, 1.0) - fs) / fs
+    return _trimmed(e * e, ok, int(np.count_nonzero(ok)), fraction)
 
 
 def evaluate(fac, wi, wo, f, valid=None) -> dict:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._threads import map_rows
 from ..base.source import BRDFSource
 from ..directions.spherical import half_vector
 from ..errors import InputError, unknown_choice
@@ -49,6 +50,9 @@ from .layouts import get_layout
 from .maps import get_map
 from .report import FitReport
 from .texture import LOG8_FLOOR, bilinear_weights, encode_log8, quantize_float16, quantize_unorm8
+
+#: rows per chunk of a threaded evaluation (:func:`brdfactor._threads.map_rows`)
+EVAL_CHUNK = 1 << 15
 
 #: texture encodings of ``eval(..., quantize=)`` besides None (float)
 ENCODINGS = ("unorm8", "log8", "float16")
@@ -262,10 +266,10 @@ class FactoredBRDF(BRDFSource):
         enc = self.check_format(quantize)
         if enc == "log8":
             logs = [(c.reshape(-1, 3) / 255.0, lo, span) for c, lo, span in self.log8()]
-            return self._eval_above_horizon(lambda a, b: self._log_product(logs, a, b), wi, wo, check)
+            return self._eval_above_horizon(lambda a, b: self._log_rows(logs, a, b), wi, wo, check)
         if self.interpolation == "log":  # float16 of log T
             logs = [(quantize_float16(lt).reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
-            return self._eval_above_horizon(lambda a, b: self._log_product(logs, a, b), wi, wo, check)
+            return self._eval_above_horizon(lambda a, b: self._log_rows(logs, a, b), wi, wo, check)
         texs = self._textures(enc)
         return self._eval_above_horizon(lambda a, b: self._product(texs, a, b), wi, wo, check)
 
@@ -276,19 +280,24 @@ class FactoredBRDF(BRDFSource):
             return (self.eval(wi, wo, check=False), self.eval(wi, wo, check=False, quantize=self.storage_8bit))
         logs_f = [(lt.reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
         logs_8 = [(c.reshape(-1, 3) / 255.0, lo, span) for c, lo, span in self.log8()]
-        both = {}
 
-        def pair(a, b):
-            lk = self.lookups(a, b)
-            both["8bit"] = self._log_product(logs_8, a, b, lk)
-            return self._log_product(logs_f, a, b, lk)
+        def pair(a, b):  # (m, 6): float | 8-bit, in row chunks shared out between the cores
+            def chunk(s, e):
+                lk = self.lookups(a[s:e], b[s:e])
+                return np.hstack([self._log_product(logs_f, a[s:e], b[s:e], lk),
+                                  self._log_product(logs_8, a[s:e], b[s:e], lk)])
+            out = np.empty((a.shape[0], 6))
+            map_rows(chunk, a.shape[0], EVAL_CHUNK, out)
+            return out
 
-        f = self._eval_above_horizon(pair, wi, wo, False)
-        q = np.zeros_like(f)
-        if "8bit" in both:
-            up = (np.asarray(wi)[:, 2] > 0) & (np.asarray(wo)[:, 2] > 0)
-            q[up] = both["8bit"]
-        return f, q
+        both = self._eval_above_horizon(pair, wi, wo, False, width=6)
+        return both[:, :3], both[:, 3:]
+
+    def _log_rows(self, logs, wi, wo):
+        """:meth:`_log_product` in row chunks shared out between the cores."""
+        out = np.empty((wi.shape[0], 3))
+        map_rows(lambda s, e: self._log_product(logs, wi[s:e], wo[s:e]), wi.shape[0], EVAL_CHUNK, out)
+        return out
 
     def _log_product(self, logs, wi, wo, lookups=None):
         """kd + Σ_k α_k ∏ exp(lo + span · bilinear(u)): geometric lookups of log8 codes u =
@@ -319,7 +328,7 @@ class FactoredBRDF(BRDFSource):
     def _eval(self, wi, wo):
         if self.interpolation == "log":
             logs = [(lt.reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
-            return self._log_product(logs, wi, wo)
+            return self._log_rows(logs, wi, wo)
         return self._product(self.textures, wi, wo)
 
     def _product(self, texs, wi, wo):

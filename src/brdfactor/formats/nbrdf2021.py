@@ -59,7 +59,7 @@ from pathlib import Path
 import numpy as np
 
 from .._optional import require
-from .._threads import blas_threads
+from .._threads import blas_threads, map_rows
 from ..base.source import BRDFSource
 from ..errors import FileFormatError, InputError, unknown_choice
 from ..registry import Format, FormatOption
@@ -213,9 +213,12 @@ class NeuralBRDF(BRDFSource):
 
     def _eval(self, wi, wo):
         # the matmuls are narrow (N×6 @ 6×21): memory-bound, and multi-threaded
-        # OpenBLAS busy-waits on a loaded machine (measured 3.6 s vs 0.67 s here)
+        # OpenBLAS busy-waits on a loaded machine (measured 3.6 s vs 0.67 s here); so one
+        # BLAS thread, and chunks of pairs shared out between Python threads instead
+        out = np.empty((wi.shape[0], 3))
         with blas_threads(1):
-            return self.eval_input(network_input(wi, wo))
+            map_rows(lambda s, e: self.eval_input(network_input(wi[s:e], wo[s:e])), wi.shape[0], _CHUNK, out)
+        return out
 
     def info(self) -> dict:
         d = super().info()
