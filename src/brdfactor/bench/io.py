@@ -12,7 +12,7 @@ below-horizon rows dropped by the reader; pqp 32², validated on held-out
 measurements) in-process: ours (the fit and its held-out refit share one pass over the
 data, the refit solved by PCG on the fit's factor) against the two-pass path (a second
 accumulation and Cholesky for the refit, the 0.2 behaviour: ``SPLIT_MAX = 0``); and
-ours once more in a fresh process (imports included). Issue 12's target: ≤ 1.5 s
+ours once more in a fresh process (imports and exit included). Issue 12's target: ≤ 1.5 s
 end to end at 32².
 """
 from __future__ import annotations

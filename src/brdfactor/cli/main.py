@@ -13,10 +13,12 @@ never a traceback for them.
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import os
 import pkgutil
 import sys
+import threading
 
 from .._version import __version__
 from ..errors import BRDFactorError
@@ -119,5 +121,33 @@ def main(argv=None) -> int:
         return 130
 
 
+def fast_exit(rc: int) -> None:
+    """End the process with status *rc* without the interpreter's teardown.
+
+    Finalising the modules of the scientific stack at exit costs 60–90 ms here (numpy,
+    SciPy and brdfactor's own: measured 80 ms after ``import brdfactor.api`` against 6 ms
+    without), on every command. Everything the command wrote is closed by then (outputs
+    are written atomically and closed before the command returns), so the exit handlers
+    are run, stdout and stderr flushed, and the process ends with :func:`os._exit`. While
+    a non-daemon thread still runs, the ordinary exit (which waits for it) is taken.
+    """
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
+    if any(t.is_alive() for t in others):
+        sys.exit(rc)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing more can be written
+            pass
+    os._exit(rc)
+
+
+def entry() -> None:
+    """The ``brdfactor`` console command: :func:`main`, then :func:`fast_exit`. Usage
+    errors, ``--help`` and ``--version`` (argparse's ``SystemExit``) exit as usual."""
+    fast_exit(main())
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

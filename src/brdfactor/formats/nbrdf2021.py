@@ -49,8 +49,9 @@ Modes (``phi_d=``):
     Exactly the authors' evaluation (``nn.h``). Not reciprocal (flag False).
 
 All modes are exactly isotropic (the input depends on θh, θd, φd only).
-Evaluation is vectorised float64 in chunks: the 1,458,000 pairs of the MERL grid
-take about 0.6 s in the default mode (0.4 s raw) on a shared 2-core machine.
+Evaluation is vectorised float64 in chunks shared out between the cores: the 1,458,000
+pairs of the MERL grid take about 0.55 s in the default mode on a shared 2-core machine
+(0.8–1.1 s on one core).
 """
 from __future__ import annotations
 

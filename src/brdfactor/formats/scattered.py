@@ -56,6 +56,7 @@ from __future__ import annotations
 import functools
 import re
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -154,6 +155,10 @@ def _check_dirs(path, name: str, w, linenos=None, empty=None) -> np.ndarray:
     return w
 
 
+#: rows from which make_samples checks and gathers wi and wo in two threads
+PARALLEL_ROWS = 1 << 17
+
+
 def make_samples(path, wi, wo, f, weight=None, linenos=None) -> SampleSet:
     """Validate arrays read from *path* and build the :class:`SampleSet`.
 
@@ -173,8 +178,23 @@ def make_samples(path, wi, wo, f, weight=None, linenos=None) -> SampleSet:
     fv = f.reshape(n, -1)
     with np.errstate(invalid="ignore"):  # no usable value in any channel (column by column: fast)
         empty = ~np.logical_or.reduce([(col > 0) & (col < np.inf) for col in fv.T])
-    wi = _check_dirs(path, "wi", wi, linenos, empty)
-    wo = _check_dirs(path, "wo", wo, linenos, empty)
+    # wi and wo checked (and their rows gathered below) two at a time: numpy releases the GIL
+    pool = ThreadPoolExecutor(2) if len(wi) >= PARALLEL_ROWS else None
+    try:
+        wi, wo = _map(pool, lambda nw: _check_dirs(path, nw[0], nw[1], linenos, empty), (("wi", wi), ("wo", wo)))
+        return _sample_set(path, pool, wi, wo, f, empty, weight)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+
+def _map(pool, fn, items) -> list:
+    return list(map(fn, items) if pool is None else pool.map(fn, items))
+
+
+def _sample_set(path, pool, wi, wo, f, empty, weight) -> SampleSet:
+    """The :class:`SampleSet` of validated arrays, the empty rows below the horizon dropped."""
+    n = wi.shape[0]
     if n == 0:
         raise FileFormatError(path, "no samples")
     if weight is not None:
@@ -193,7 +213,7 @@ def make_samples(path, wi, wo, f, weight=None, linenos=None) -> SampleSet:
         if not keep.any():
             raise FileFormatError(path, f"no samples above the horizon (all {n} rows are at or below it)")
         rows = np.flatnonzero(keep)  # row gathers: np.take is faster than boolean indexing
-        wi, wo, f = (np.take(a, rows, axis=0) for a in (wi, wo, f))
+        wi, wo, f = _map(pool, lambda a: np.take(a, rows, axis=0), (wi, wo, f))
         weight = None if weight is None else weight[rows]
     return SampleSet(wi, wo, f.astype(np.float64), weight=weight,
                      meta={"below_horizon_dropped": n_drop} if n_drop else {})

@@ -71,3 +71,38 @@ def test_eval_of_a_model_spec_loads_no_scipy(tmp_path):
 def test_a_light_subcommand_runs_its_work_module():
     args = build_parser("sources").parse_args(["sources"])
     assert args.func.target == "brdfactor.cli._commands.sources:run"
+
+
+def _run_exit(body: str):
+    code = "import atexit, sys, threading, time\nfrom brdfactor.cli.main import fast_exit\n" + body
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+
+
+def test_the_fast_exit_flushes_everything_and_runs_the_exit_handlers():
+    """fast_exit skips the interpreter's teardown, not the output: buffered stdout and
+    stderr arrive whole, atexit handlers run (last registered first), the status is kept."""
+    out = _run_exit("atexit.register(lambda: print('first registered'))\n"
+                    "atexit.register(lambda: print('last registered'))\n"
+                    "print('x' * 200000, end='')\nprint('to stderr', file=sys.stderr, end='')\nfast_exit(3)\n")
+    assert out.returncode == 3
+    assert out.stdout == "x" * 200000 + "last registered\nfirst registered\n"
+    assert out.stderr == "to stderr"
+
+
+def test_the_fast_exit_waits_for_a_running_thread():
+    """With a non-daemon thread still at work the ordinary exit is taken, which waits for it."""
+    out = _run_exit("t = threading.Thread(target=lambda: (time.sleep(0.5), print('thread done', flush=True)))\n"
+                    "t.start()\nfast_exit(4)\n")
+    assert out.returncode == 4
+    assert out.stdout == "thread done\n"
+
+
+def test_the_console_command_exits_through_fast_exit_with_the_commands_status():
+    """``python -m brdfactor.cli.main`` (the console script's ``entry``): a usage error is
+    status 2 with its one-line message, a user error 2, a good command 0 with its output."""
+    run = lambda *a: subprocess.run([sys.executable, "-m", "brdfactor.cli.main", *a],  # noqa: E731
+                                    capture_output=True, text=True, timeout=120)
+    ok, bad, usage = run("info", "satin"), run("info", "no-such-source"), run("fit", "--no-such-option")
+    assert ok.returncode == 0 and "satin" in ok.stdout
+    assert bad.returncode == 2 and "error" in bad.stderr and "Traceback" not in bad.stderr
+    assert usage.returncode == 2 and "Traceback" not in usage.stderr
