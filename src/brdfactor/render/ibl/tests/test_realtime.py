@@ -91,6 +91,41 @@ def test_directional_albedo_from_the_factors(which, request):
     np.testing.assert_allclose(table.diffuse + table.specular, table.albedo, rtol=TOL["env_exact"])
 
 
+def _half_vector_albedo(model, wo: np.ndarray) -> np.ndarray:
+    """∫ f cos dωi for one view, as an integral over the half vector h (ωi = 2(ωo·h)h − ωo,
+    dωi = 4(ωo·h) dωh) on a fine polar grid: 2,000 rings (edges ∝ (k/K)², 0.02 µrad at the
+    centre) x 512 cells over the hemisphere of h."""
+    edges = (np.pi / 2) * (np.arange(2001) / 2000) ** 2
+    th, ph = 0.5 * (edges[:-1] + edges[1:]), 2 * np.pi * (np.arange(512) + 0.5) / 512
+    tt, pp = np.meshgrid(th, ph, indexing="ij")
+    h = np.stack([np.sin(tt) * np.cos(pp), np.sin(tt) * np.sin(pp), np.cos(tt)], -1).reshape(-1, 3)
+    d_h = np.repeat(2 * np.pi * (np.cos(edges[:-1]) - np.cos(edges[1:])) / 512, 512)
+    oh = h @ wo
+    wi = 2 * oh[:, None] * h - wo
+    ok = (oh > 0) & (wi[:, 2] > 0)
+    f = model.eval(wi[ok], np.broadcast_to(wo, wi[ok].shape), check=False)
+    return (f * (wi[ok, 2] * 4 * oh[ok] * d_h[ok])[:, None]).sum(0)
+
+
+def test_the_albedo_of_a_sharp_lobe_is_resolved():
+    """A 0.3°-wide highlight (GGX, α = 0.005, the width 1-D maps fit on metals) falls between the
+    points of the hemisphere grid: the table's quadrature refines a cap about the specular
+    direction, and its albedo agrees with a much finer quadrature over the half vector at
+    every view, grazing ones included (the plain 64² grid is off by far more)."""
+    from brdfactor.registry import open_source
+    model = open_source("ggx:alpha=0.005,f0=1/1/1")
+    table = fit_view_table(model, res=8)
+    wo, _ = view_directions(8)
+    wi, d_omega = hemisphere_quadrature(64)
+    worst_grid = 0.0
+    for k in range(0, 64, 3):
+        ref = _half_vector_albedo(model, wo[k])
+        np.testing.assert_allclose(table.albedo.reshape(-1, 3)[k], ref, rtol=TOL["env_albedo"])
+        grid = (model.eval(wi, np.broadcast_to(wo[k], wi.shape), check=False) * wi[:, 2:3]).sum(0) * d_omega
+        worst_grid = max(worst_grid, float(np.max(np.abs(grid / ref - 1))))
+    assert worst_grid > 10 * TOL["env_albedo"]
+
+
 def test_white_furnace_on_the_cpu_twin(isotropic):
     """A white environment: a Lambertian returns its albedo, any material its directional albedo."""
     cam = Camera(width=24, height=24)
