@@ -12,7 +12,8 @@ with :math:`K_n = \tfrac{n+1}{2\pi}\max(\cos,0)^n` the normalised clamped cosine
 :mod:`.prefilter` (:math:`K_1` about the normal: the diffuse part; :math:`K_{(\ell)}` the
 mix of layers :math:`\lfloor\ell\rfloor, \lceil\ell\rceil` the GPU interpolates). Everything
 comes from the factored model itself, by quadrature over the hemisphere of :math:`\omega_i`
-(:func:`hemisphere_quadrature`): the directional albedo :math:`A` (RGB), the lobe axis
+(:func:`hemisphere_quadrature`, refined about the specular direction so that 0.3° lobes are
+resolved: :func:`~.lobefit.view_quadrature`): the directional albedo :math:`A` (RGB), the lobe axis
 :math:`\mathbf d` (local, the mean direction of the part above a diffuse floor, per channel
 normalised), its principal spreads :math:`\lambda_1 \ge \lambda_2` in the plane normal to
 :math:`\mathbf d` with the major axis :math:`\mathbf e_1`, and, by least squares over the
