@@ -89,15 +89,17 @@ BEST_VARIANTS = [{"layout": lay, "map": mp, "lam": lam}
 SELECT_METRIC = ("8bit", "log_rmse")
 #: ``best`` is exactly ``brdfactor fit --auto`` at the default budget (:mod:`brdfactor.factor.auto`):
 #: the candidate of least held-out error among 2-D products, polar factors, kd and sums of
-#: products; λ by CV of the hd product for scattered sources. (``BEST_VARIANTS`` was its
+#: products; λ by CV of the pqpd product for scattered sources. (``BEST_VARIANTS`` was its
 #: selection until brdfactor 0.3: pqp/hd × parabolic/concentric × λ, one product.)
 BEST_OPTIONS = {"auto": True}
-#: λ grid of ``best`` on scattered data (:data:`brdfactor.factor.auto.SCATTERED`: around 3, where
-#: the held-out log RMSE of the measurements plus interpolant pairs is least on CURET 1, 5, 30, 45;
-#: without the pairs, brdfactor ≤ 0.4 used 3 … 300).
+#: λ grid of ``best`` on scattered data (:data:`brdfactor.factor.auto.SCATTERED`: 0.5 and 1, where
+#: the held-out rel RMS of the pqpd product on the measurements plus interpolant pairs is least on
+#: CURET 1, 11, 16, 36, 41, 51; the hd product preferred about 3; without the pairs, brdfactor
+#: ≤ 0.4 used 3 … 300).
 SCATTERED_LAM_GRID = AUTO_SCATTERED["lam_grid"]
 #: Overrides of ``best`` for scattered measured sources (CURET): none — ``fit --auto`` itself
-#: (:func:`brdfactor.factor.auto.fit_scattered`): the hd product of parabolic maps fitted to the
+#: (:func:`brdfactor.factor.auto.fit_scattered`): the pqpd product of parabolic maps (26² within
+#: the default budget; the hd product of 32² maps until session 7) fitted to the
 #: training measurements plus down-weighted pairs of *their* interpolant (the
 #: :class:`~brdfactor.evaluation.evaluate.TrainingSource` of the evaluation's folds), λ and the
 #: pairs' weight by 3-fold CV on those measurements only (nested inside the evaluation's K-fold
@@ -131,6 +133,10 @@ rel RMS / log RMSE, pqp -> hd (nmf for reference): #1 0.202/0.224 -> 0.103/0.108
 #30 0.096/0.101 -> 0.101/0.100 (0.101/0.108), #45 0.106/0.119 -> 0.085/0.087 (0.102/0.113),
 #61 0.808/0.406 -> 0.606/0.375 (1.17/0.538): hd. Fitting the Shepard interpolant at 50 000
 pairs instead of the measurements (what the separable baselines see) was worse on 5 of 6.
+Session 7 (with the interpolant pairs, fit_scattered's own 5-fold held-out rel RMS): pqpd 26²
+against hd 32² on CURET 1, 6, ..., 56: median 0.062 against 0.098 (11 of 12 better; λ (2, 4)
+for both), then λ (0.5, 1) for pqpd: 1 0.068 -> 0.067, 11 0.060 -> 0.058, 16 0.062 -> 0.057,
+36 0.071 -> 0.070, 41 0.156 -> 0.155, 51 0.061 -> 0.057 (hd 0.057): pqpd, λ (0.5, 1).
 """
 
 

@@ -13,8 +13,8 @@ measurements for a measured source; otherwise pairs drawn as the final fit's, by
 :data:`AUTO_PAIRS`: a share about the specular direction) and scored on the rest (log RMSE of the 8-bit model,
 the fit's own objective); the winner is then refitted on the fit's full samples and
 validated as any fit is. Scattered measurements (CURET) keep the single layout of
-:data:`SCATTERED` (a nested CV per candidate would multiply the cost by the number of
-candidates), fitted to the measurements plus down-weighted pairs of their interpolant, λ
+:data:`SCATTERED`, pqpd at the largest resolution within the budget (a nested CV per
+candidate would multiply the cost by the number of candidates), fitted to the measurements plus down-weighted pairs of their interpolant, λ
 and that weight by K-fold CV on the measurements (:func:`fit_scattered`).
 """
 from __future__ import annotations
@@ -61,13 +61,18 @@ POLAR_MAX = 128
 LM_MAX_UNKNOWNS = 3000
 #: λ of 2-D and of polar candidates (held-out studies: flat between 1e-4 and 1e-2 for polar maps)
 LAM_2D, LAM_POLAR = 0.01, 0.01
-#: the setting for scattered measured sources (:func:`fit_scattered`): the hd product of parabolic
-#: maps fitted to the measurements plus down-weighted pairs of their interpolant
+#: the setting for scattered measured sources (:func:`fit_scattered`): the pqpd product
+#: p(ωi)·q(h)·p(ωo)·r(d) of parabolic maps, at the largest resolution within the budget (26² at
+#: the default), fitted to the measurements plus down-weighted pairs of their interpolant
 #: (:data:`SCATTERED_PRIOR`), λ and the pairs' weight by ``cv``-fold CV on the measurements.
-#: The λ grid brackets 3: with the pairs, the 5-fold held-out log RMSE (λ ∈ {0.3 … 100}) is least
-#: at λ ≈ 3 on CURET 1, 5, 30, 45 (12 prefers 0.3–1), and λ = 10 is worse on all five. Two values
-#: by two weights: 12 solves of the 2049 unknowns per fit (the ≤ 0.4 setting had 15)
-SCATTERED = {"layout": "hd", "map": "parabolic", "lam": "auto", "lam_grid": (2.0, 4.0), "cv": 3}
+#: pqpd against the hd product of 32² maps (the setting until session 7), 5-fold held-out rel
+#: RMS on CURET 1, 6, …, 56 at the same λ grid (2, 4): median 0.062 against 0.098, better on 11
+#: of 12 (51: 0.061 against 0.057); pqp and pqr at 26² are worse than both (0.22, 0.13). pqpd
+#: prefers less smoothing than hd did: λ ∈ (0.5, 1) against (2, 4) lowers the held-out rel RMS
+#: on all of CURET 1, 11, 16, 36, 41, 51 (e.g. 16: 0.062 → 0.057, 51: 0.061 → 0.057, now below
+#: hd's); (8, 16) raises it on all, (0.25, 0.5) on 4 of 6. Two values by two weights: 12 solves
+#: per fit (the ≤ 0.4 setting had 15)
+SCATTERED = {"layout": "pqpd", "map": "parabolic", "lam": "auto", "lam_grid": (0.5, 1.0), "cv": 3}
 #: the interpolant pairs of a scattered fit: how many (seeded, uniform in solid angle), and the
 #: grid of their total weight relative to the measurements'. Weight 0 (the measurements alone,
 #: brdfactor ≤ 0.4) is left out: at 0.03 the held-out log RMSE is the same within ±0.002
@@ -290,8 +295,8 @@ def interpolant_prior(ss: SampleSet, groups, wi, wo, **interp):
 
 def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progress: bool = True,
                   budget: int = DEFAULT_BUDGET, prior_pairs: int | None = None, weights=None, lam_grid=None):
-    r"""``fit --auto`` of scattered measurements (:data:`SCATTERED`): the hd product fitted to the
-    measurements plus :data:`SCATTERED_PRIOR` ``pairs`` pairs of their interpolant, whose total
+    r"""``fit --auto`` of scattered measurements (:data:`SCATTERED`): the pqpd product, at the
+    largest resolution within *budget* (and at most ``config.resolution``), fitted to the measurements plus :data:`SCATTERED_PRIOR` ``pairs`` pairs of their interpolant, whose total
     weight is a fraction *w* of the measurements' — so away from the measurements the model
     follows the interpolant (as the separable baselines, fitted to the interpolant on their
     grid, do) only as far as that helps on held-out measurements: λ × *w* by ``cv``-fold CV on
@@ -300,6 +305,11 @@ def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progres
     K-fold held-out error of the same refits (K = ``cv`` or 5).
     """
     config = (config or FitConfig()).replace(**SCATTERED)
+    res = _largest(config.layout, config.map, False, int(budget), cap=int(np.max(config.resolution)))
+    if res is None:
+        raise InputError(f"budget {int(budget)} B is below the smallest {config.layout} model of scattered "
+                         f"measurements ({storage_bytes(config.layout, config.map, 4)} B)")
+    config = config.replace(resolution=res)
     t0 = time.perf_counter()
     n_pairs = int(SCATTERED_PRIOR["pairs"] if prior_pairs is None else prior_pairs)
     weights = tuple(SCATTERED_PRIOR["weights"] if weights is None else weights)
@@ -347,7 +357,7 @@ def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progres
     sizes = " ".join(f"{h}²" if h == w_ else f"{h}×{w_}" for h, w_ in problem.sizes)
     sel = f"{config.layout} [{sizes}] + interpolant pairs (w = {w:g}, λ = {lam:g})"
     fac.meta["auto"] = {"budget": budget, "candidates": [], "selected": sel,
-                        "why": f"scattered measurements: the hd product fitted to them and {n_pairs} pairs of their "
+                        "why": f"scattered measurements: the {config.layout} product fitted to them and {n_pairs} pairs of their "
                                f"interpolant at weight {w:g} of theirs; λ and w by {k}-fold CV on the measurements "
                                f"(held-out log RMSE {rep['errors']['log_rmse']:.4g})",
                         "prior": {"pairs": n_pairs, "weight": w, "weights": list(weights), "lam": lam,

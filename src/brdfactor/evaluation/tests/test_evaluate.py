@@ -129,7 +129,7 @@ def test_paper_fast_is_paper():
 
 
 def test_best_is_fit_auto_dense_and_scattered():
-    """`best` is exactly fit --auto: candidates by held-out error on dense sources, the hd
+    """`best` is exactly fit --auto: candidates by held-out error on dense sources, the pqpd
     product with λ by CV on scattered measurements."""
     from brdfactor.factor.auto import SCATTERED
 
@@ -137,7 +137,7 @@ def test_best_is_fit_auto_dense_and_scattered():
     assert best.options_for(open_source("ggx")) == {"auto": True}
     fac = best.fit(open_source("blinn-phong:n=20"), seed=0, samples=4000)
     assert fac.storage_8bit == "log8" and fac.meta["auto"]["selected"] and fac.storage_bytes(8) <= 6204
-    assert SCATTERED["lam"] == "auto" and SCATTERED["layout"] == "hd" and min(SCATTERED["lam_grid"]) > 1
+    assert SCATTERED["lam"] == "auto" and SCATTERED["layout"] == "pqpd" and min(SCATTERED["lam_grid"]) >= 0.5
     curet = open_source(f"{shared_path('curet', 'abrdf.dat')}#3")
     assert best.options_for(curet) == {"auto": True}
 
