@@ -41,9 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import InputError
 from ...factor.maps import get_map
-from .prefilter import EXPONENTS
 
 #: view texels per side of the table, and the ωi quadrature grid per side (concentric)
 DEFAULT_RES, DEFAULT_QUADRATURE = 16, 64
