@@ -20,13 +20,13 @@ of the number of samples). Unknown ordering: texture 0's texels row-major
 """
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
+from .._threads import cores
 from ..directions.spherical import half_vector
 from .layout import Layout, project
 from .layouts import get_layout
@@ -480,10 +480,9 @@ _THREAD_GRAM_BYTES = 128 << 20
 def _accumulation_threads(n: int, n_chunks: int, grams: int = 1) -> int:
     """Threads for the streaming pass: one per core (at most 2 here), but only while the
     *grams* private Grams per thread stay small (so 64² pqp, a 537 MB Gram, keeps one)."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if grams * n * n * 8 > _THREAD_GRAM_BYTES or n_chunks < 2:
         return 1
-    return max(1, min(cores, 4, n_chunks))
+    return max(1, min(cores(), 4, n_chunks))
 
 
 def _row_classes(data: Samples):
