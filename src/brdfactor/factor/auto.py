@@ -33,7 +33,7 @@ from ..errors import InputError
 from .config import FitConfig
 from .cv import cross_validate, prior_refit, select_prior
 from .data import draw_pairs, prepare
-from .fit import _Builder, _fit_sample_errors, fit, is_sum
+from .fit import _Builder, _fit_sample_errors, expected_rows, fit, is_sum
 from .layouts import get_layout
 from .maps import get_map
 from .metrics import errors as error_metrics
@@ -61,6 +61,13 @@ POLAR_MAX = 128
 LM_MAX_UNKNOWNS = 3000
 #: λ of 2-D and of polar candidates (held-out studies: flat between 1e-4 and 1e-2 for polar maps)
 LAM_2D, LAM_POLAR = 0.01, 0.01
+#: The winner is refitted with its λ scaled by (selection fit rows / final fit rows), at most 1:
+#: the fit's smoothness term grows with the data weight (``lam_scaling``), so this keeps its
+#: absolute weight as selected — more samples need less smoothing, not the same share of it.
+#: RGL chm_mint (32,000 selection rows, 200,000 final; kd + pqpd+hd+hd): validation log RMSE
+#: 0.481 / 0.414 / 0.403 / 0.400 at λ = 0.1 / 0.01 / 0.001 / 1e-4 in the final fit, while the
+#: selection split itself prefers 0.01 to 1e-4 (0.462 against 0.467)
+SCALE_LAM_TO_ROWS = True
 #: the setting for scattered measured sources (:func:`fit_scattered`): the pqpd product
 #: p(ωi)·q(h)·p(ωo)·r(d) of parabolic maps, at the largest resolution within the budget (26² at
 #: the default), fitted to the measurements plus down-weighted pairs of their interpolant
@@ -248,6 +255,8 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
             bar.update(1)
     win = min(range(len(rows)), key=lambda i: rows[i]["log_rmse"])
     final = config.replace(**cands[win].options)
+    if SCALE_LAM_TO_ROWS:
+        final = final.replace(lam=float(final.lam) * min(1.0, len(train) / max(expected_rows(src, samples, final), 1)))
     warm = is_sum(final) and WARM_START
     if warm:  # LM from the selection's solution: fewer steps than from the homomorphic start
         final = final.replace(steps=min(final.steps, REFIT_STEPS))

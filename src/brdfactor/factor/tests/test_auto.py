@@ -61,9 +61,12 @@ def test_auto_keeps_the_least_held_out_error_and_refits_it(monkeypatch):
     best = min(rows, key=lambda r: r["log_rmse"])
     assert auto["selected"] == best["label"] and best["label"] in auto["why"]
     assert fac.storage_bytes(8) <= 900
+    # its λ scaled by selection rows / final rows (3,200 of the 4,000 selection pairs / 4,000)
+    assert fac.meta["lam"] == pytest.approx(best["options"]["lam"] * 3200 / 4000, rel=1e-12)
     # without the warm start, the model is exactly that candidate refitted with the final options
     # (on auto's default pairs)
-    again = fit(src, cfg.replace(pairs=automod.AUTO_PAIRS, **best["options"]), progress=False)
+    again = fit(src, cfg.replace(pairs=automod.AUTO_PAIRS, **{**best["options"], "lam": fac.meta["lam"]}),
+                progress=False)
     wi = np.array([[0.3, 0.1, 0.948683], [0.0, 0.6, 0.8]])
     wo = np.array([[-0.2, 0.2, 0.959166], [0.5, 0.0, 0.866025]])
     np.testing.assert_array_equal(fac.eval(wi, wo), again.eval(wi, wo))
