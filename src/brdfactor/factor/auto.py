@@ -14,8 +14,9 @@ measurements for a measured source; otherwise pairs drawn as the final fit's, by
 the fit's own objective); the winner is then refitted on the fit's full samples and
 validated as any fit is. Scattered measurements (CURET) keep the single layout of
 :data:`SCATTERED`, pqpd at the largest resolution within the budget (a nested CV per
-candidate would multiply the cost by the number of candidates), fitted to the measurements plus down-weighted pairs of their interpolant, λ
-and that weight by K-fold CV on the measurements (:func:`fit_scattered`).
+candidate would multiply the cost by the number of candidates), fitted to the measurements
+plus down-weighted pairs of their interpolant, λ and that weight by K-fold CV on the
+measurements (:func:`fit_scattered`).
 """
 from __future__ import annotations
 
@@ -61,13 +62,6 @@ POLAR_MAX = 128
 LM_MAX_UNKNOWNS = 3000
 #: λ of 2-D and of polar candidates (held-out studies: flat between 1e-4 and 1e-2 for polar maps)
 LAM_2D, LAM_POLAR = 0.01, 0.01
-#: The winner is refitted with its λ scaled by (selection fit rows / final fit rows), at most 1:
-#: the fit's smoothness term grows with the data weight (``lam_scaling``), so this keeps its
-#: absolute weight as selected — more samples need less smoothing, not the same share of it.
-#: RGL chm_mint (32,000 selection rows, 200,000 final; kd + pqpd+hd+hd): validation log RMSE
-#: 0.481 / 0.414 / 0.403 / 0.400 at λ = 0.1 / 0.01 / 0.001 / 1e-4 in the final fit, while the
-#: selection split itself prefers 0.01 to 1e-4 (0.462 against 0.467)
-SCALE_LAM_TO_ROWS = True
 #: the setting for scattered measured sources (:func:`fit_scattered`): the pqpd product
 #: p(ωi)·q(h)·p(ωo)·r(d) of parabolic maps, at the largest resolution within the budget (26² at
 #: the default), fitted to the measurements plus down-weighted pairs of their interpolant
@@ -255,8 +249,7 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
             bar.update(1)
     win = min(range(len(rows)), key=lambda i: rows[i]["log_rmse"])
     final = config.replace(**cands[win].options)
-    if SCALE_LAM_TO_ROWS:
-        final = final.replace(lam=float(final.lam) * min(1.0, len(train) / max(expected_rows(src, samples, final), 1)))
+    final = final.replace(lam=refit_lambda(final.lam, len(train), expected_rows(src, samples, final)))
     warm = is_sum(final) and WARM_START
     if warm:  # LM from the selection's solution: fewer steps than from the homomorphic start
         final = final.replace(steps=min(final.steps, REFIT_STEPS))
@@ -270,6 +263,18 @@ def auto_fit(src, config: FitConfig | None = None, *, budget: int = DEFAULT_BUDG
                         "selection": f"{len(train)} fit / {len(held)} held-out samples (seeded, independent of "
                                      "the validation)"}
     return fac
+
+
+def refit_lambda(lam: float, selection_rows: int, final_rows: int) -> float:
+    """λ of the winner's refit: its selection λ × (selection rows / final rows), at most 1×.
+
+    The fit's smoothness term grows with the data weight (``lam_scaling``), so this keeps the
+    absolute weight λ was selected at: more samples need less smoothing, not the same share
+    of it. RGL chm_mint (32,000 selection rows, 200,000 final; kd + pqpd+hd+hd): validation log
+    RMSE 0.481 / 0.414 / 0.403 / 0.400 at λ = 0.1 / 0.01 / 0.001 / 1e-4 in the final fit, while
+    the selection split itself prefers 0.01 to 1e-4 (0.462 against 0.467).
+    """
+    return float(lam) * min(1.0, int(selection_rows) / max(int(final_rows), 1))
 
 
 def _interpolant_options(src) -> dict:
@@ -305,7 +310,8 @@ def interpolant_prior(ss: SampleSet, groups, wi, wo, **interp):
 def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progress: bool = True,
                   budget: int = DEFAULT_BUDGET, prior_pairs: int | None = None, weights=None, lam_grid=None):
     r"""``fit --auto`` of scattered measurements (:data:`SCATTERED`): the pqpd product, at the
-    largest resolution within *budget* (and at most ``config.resolution``), fitted to the measurements plus :data:`SCATTERED_PRIOR` ``pairs`` pairs of their interpolant, whose total
+    largest resolution within *budget* (and at most ``config.resolution``), fitted to the
+    measurements plus :data:`SCATTERED_PRIOR` ``pairs`` pairs of their interpolant, whose total
     weight is a fraction *w* of the measurements' — so away from the measurements the model
     follows the interpolant (as the separable baselines, fitted to the interpolant on their
     grid, do) only as far as that helps on held-out measurements: λ × *w* by ``cv``-fold CV on
@@ -366,8 +372,9 @@ def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progres
     sizes = " ".join(f"{h}²" if h == w_ else f"{h}×{w_}" for h, w_ in problem.sizes)
     sel = f"{config.layout} [{sizes}] + interpolant pairs (w = {w:g}, λ = {lam:g})"
     fac.meta["auto"] = {"budget": budget, "candidates": [], "selected": sel,
-                        "why": f"scattered measurements: the {config.layout} product fitted to them and {n_pairs} pairs of their "
-                               f"interpolant at weight {w:g} of theirs; λ and w by {k}-fold CV on the measurements "
+                        "why": f"scattered measurements: the {config.layout} product fitted to them and {n_pairs} "
+                               f"pairs of their interpolant at weight {w:g} of theirs; λ and w by {k}-fold CV on "
+                               "the measurements "
                                f"(held-out log RMSE {rep['errors']['log_rmse']:.4g})",
                         "prior": {"pairs": n_pairs, "weight": w, "weights": list(weights), "lam": lam,
                                   "interpolant": _interpolant_options(src), "select_s": t_sel}}
