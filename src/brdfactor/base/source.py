@@ -191,9 +191,14 @@ class BRDFSource(abc.ABC):
             wi = np.asarray(wi, dtype=np.float64).reshape(-1, 3)
             wo = np.asarray(wo, dtype=np.float64).reshape(-1, 3)
         up = (wi[:, 2] > 0) & (wo[:, 2] > 0)
+        if up.all():
+            f = fn(wi, wo)
+            if isinstance(f, np.ndarray) and f.shape == (wi.shape[0], width) and f.dtype == np.float64 \
+                    and f.flags.c_contiguous and f.flags.writeable:
+                return f  # a fresh array of fn's: no copy
         out = np.zeros((wi.shape[0], width), dtype=np.float64)
         if up.all():
-            out[:] = fn(wi, wo)
+            out[:] = f
         elif up.any():
             out[up] = fn(wi[up], wo[up])
         return out

@@ -106,8 +106,10 @@ SCATTERED_LAM_GRID = AUTO_SCATTERED["lam_grid"]
 #: CV), no layout selection (a nested CV per variant would multiply the cost by the number of
 #: variants; see :data:`BEST_EVIDENCE`).
 BEST_SCATTERED = AUTO_SCATTERED  # what fit --auto does on scattered data
-#: The study behind the choices (``evaluation/tests/study_best.py`` reproduces it: 50 000
-#: fit pairs, 20 000 validation pairs, each model in its own 8-bit storage):
+#: The study behind brdfactor 0.2's ``best`` (one product, before ``fit --auto``; its log
+#: interpolation, log8 storage and held-out selection carried over into the auto candidates).
+#: ``evaluation/tests/study_best.py`` reproduces it (50 000 fit pairs, 20 000 validation pairs,
+#: each model in its own 8-bit storage) with today's ``best`` beside it:
 BEST_EVIDENCE = """\
 Study of 2026-12-14 (50 000 fit pairs, 20 000 fresh validation pairs, 8-bit storage):
 validation rel RMS / log RMSE of the stored model. OLD = the paper's linear lookups with

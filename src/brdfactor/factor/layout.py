@@ -30,6 +30,7 @@ import numpy as np
 from ..directions.rusinkiewicz import difference_vector
 from ..directions.spherical import half_vector
 from ..errors import InputError, unknown_choice
+from .texture import bilinear_taps_into
 
 PROJECTIONS = ("wi", "wo", "h", "d")
 
@@ -45,6 +46,41 @@ def project(name: str, wi: np.ndarray, wo: np.ndarray, h: np.ndarray | None = No
     if name == "d":
         return difference_vector(wi, wo, h)
     raise unknown_choice("projection", name, PROJECTIONS)
+
+
+def lookup_taps(factors, maps, sizes, wi: np.ndarray, wo: np.ndarray):
+    r"""The bilinear taps of every lookup of a layout, tap-major: the rows :math:`a_s` of
+    the homomorphic system, and what a model's evaluation sums,
+
+    .. math:: \log f_s = \log\alpha + \sum_j \sum_{k=1}^{4} w_{s,jk}\, u_{\mathrm{idx}_{s,jk}}.
+
+    Parameters
+    ----------
+    factors : sequence of (projection, texture index)
+        :attr:`Layout.factors`.
+    maps : list of HemisphereMap, one per texture
+    sizes : list of (H, W), one per texture
+    wi, wo : (N, 3) arrays
+
+    Returns
+    -------
+    idx : (4F, N) int64
+        Texel of each tap, factor by factor (F factors), indexing the textures' texels
+        concatenated in texture order (texture *t* starts at :math:`\sum_{u<t} H_u W_u`).
+    w : (4F, N) float64
+        Its weight (the four of a lookup sum to 1).
+    """
+    h = half_vector(wi, wo)
+    n = wi.shape[0]
+    off = np.concatenate([[0], np.cumsum([hh * ww for hh, ww in sizes])]).astype(np.int64)
+    k = 4 * len(factors)
+    idx = np.empty((k, n), dtype=np.int64)
+    w = np.empty((k, n), dtype=np.float64)
+    for j, (proj, t) in enumerate(factors):
+        hh, ww = sizes[t]
+        st = maps[t].forward(project(proj, wi, wo, h))
+        bilinear_taps_into(st, ww, hh, idx[4 * j:4 * j + 4], w[4 * j:4 * j + 4], off[t])
+    return idx, w
 
 
 @dataclass(frozen=True)

@@ -42,14 +42,13 @@ import numpy as np
 
 from .._threads import map_rows
 from ..base.source import BRDFSource
-from ..directions.spherical import half_vector
 from ..errors import InputError, unknown_choice
 from . import bfac
-from .layout import Layout, project
+from .layout import Layout, lookup_taps
 from .layouts import get_layout
 from .maps import get_map
 from .report import FitReport
-from .texture import LOG8_FLOOR, bilinear_weights, encode_log8, quantize_float16, quantize_unorm8
+from .texture import LOG8_FLOOR, encode_log8, quantize_float16, quantize_unorm8
 
 #: rows per chunk of a threaded evaluation (:func:`brdfactor._threads.map_rows`)
 EVAL_CHUNK = 1 << 15
@@ -213,15 +212,14 @@ class FactoredBRDF(BRDFSource):
 
     # -- lookups --
     def lookups(self, wi: np.ndarray, wo: np.ndarray):
-        """Bilinear taps of every factor: list of ``(texture index, idx (N,4), w (N,4))``."""
-        h = half_vector(wi, wo)
-        out = []
-        for proj, t in self.layout.factors:
-            tex = self.textures[t]
-            st = self.maps[t].forward(project(proj, wi, wo, h))
-            idx, w = bilinear_weights(st, tex.shape[1], tex.shape[0])
-            out.append((t, idx, w))
-        return out
+        """Bilinear taps of every factor: list of ``(texture index, idx (N,4), w (N,4))``,
+        ``idx`` the texel of that texture (:func:`~brdfactor.factor.layout.lookup_taps`
+        less the texture's offset)."""
+        sizes = [t.shape[:2] for t in self.textures]
+        idx, w = lookup_taps(self.layout.factors, self.maps, sizes, wi, wo)
+        off = np.concatenate([[0], np.cumsum([h * w_ for h, w_ in sizes])])
+        return [(t, idx[4 * j:4 * j + 4].T - off[t], w[4 * j:4 * j + 4].T)
+                for j, (_, t) in enumerate(self.layout.factors)]
 
     def _textures(self, enc):
         if enc is None:
@@ -265,58 +263,79 @@ class FactoredBRDF(BRDFSource):
             return super().eval(wi, wo, check=check)
         enc = self.check_format(quantize)
         if enc == "log8":
-            logs = [(c.reshape(-1, 3) / 255.0, lo, span) for c, lo, span in self.log8()]
-            return self._eval_above_horizon(lambda a, b: self._log_rows(logs, a, b), wi, wo, check)
+            table = self._table(self._log8_decoded())
+            return self._eval_above_horizon(lambda a, b: self._log_rows(table, a, b), wi, wo, check)
         if self.interpolation == "log":  # float16 of log T
-            logs = [(quantize_float16(lt).reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
-            return self._eval_above_horizon(lambda a, b: self._log_rows(logs, a, b), wi, wo, check)
-        texs = self._textures(enc)
-        return self._eval_above_horizon(lambda a, b: self._product(texs, a, b), wi, wo, check)
+            table = self._table([quantize_float16(lt) for lt in self.log_textures()])
+            return self._eval_above_horizon(lambda a, b: self._log_rows(table, a, b), wi, wo, check)
+        table = self._table(self._textures(enc))
+        return self._eval_above_horizon(lambda a, b: self._linear_rows(table, a, b), wi, wo, check)
 
     def eval_float_and_8bit(self, wi, wo) -> tuple:
         """``(eval(wi, wo), eval(wi, wo, quantize=storage_8bit))`` of trusted directions,
         sharing the texture lookups (the error reports compute both)."""
         if self.interpolation != "log":
             return (self.eval(wi, wo, check=False), self.eval(wi, wo, check=False, quantize=self.storage_8bit))
-        logs_f = [(lt.reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
-        logs_8 = [(c.reshape(-1, 3) / 255.0, lo, span) for c, lo, span in self.log8()]
-
-        def pair(a, b):  # (m, 6): float | 8-bit, in row chunks shared out between the cores
-            def chunk(s, e):
-                lk = self.lookups(a[s:e], b[s:e])
-                return np.hstack([self._log_product(logs_f, a[s:e], b[s:e], lk),
-                                  self._log_product(logs_8, a[s:e], b[s:e], lk)])
-            out = np.empty((a.shape[0], 6))
-            map_rows(chunk, a.shape[0], EVAL_CHUNK, out)
-            return out
-
-        both = self._eval_above_horizon(pair, wi, wo, False, width=6)
+        # one table of 6 channels: float log T | decoded log8 codes
+        table = np.concatenate([self._table(self.log_textures()), self._table(self._log8_decoded())])
+        both = self._eval_above_horizon(lambda a, b: self._log_rows(table, a, b), wi, wo, False, width=6)
         return both[:, :3], both[:, 3:]
 
-    def _log_rows(self, logs, wi, wo):
-        """:meth:`_log_product` in row chunks shared out between the cores."""
-        out = np.empty((wi.shape[0], 3))
-        map_rows(lambda s, e: self._log_product(logs, wi[s:e], wo[s:e]), wi.shape[0], EVAL_CHUNK, out)
+    def _log8_decoded(self) -> list:
+        """The ``log8`` storage decoded, ``lo + span · codes/255`` per texel: since the four
+        weights of a bilinear lookup sum to 1, filtering these equals the shader's
+        ``lo + span · filter(codes/255)``."""
+        return [lo + span * (c / 255.0) for c, lo, span in self.log8()]
+
+    @staticmethod
+    def _table(textures) -> np.ndarray:
+        """``(C, texels)``: the textures' ``(H, W, C)`` values concatenated in texture
+        order (the texel index of :func:`~brdfactor.factor.layout.lookup_taps`), one
+        contiguous row per channel (gathers from a table that stays in cache)."""
+        flat = [np.reshape(t, (-1, np.shape(t)[-1])) for t in textures]
+        return np.ascontiguousarray(np.concatenate(flat).T, dtype=np.float64)
+
+    def _lookups(self, table, wi, wo) -> list:
+        r"""Bilinear lookups of every factor in *table* (:meth:`_table`): one ``(C, N)``
+        array per factor, :math:`\sum_{k=1}^4 w_{jk}\, T_c[\mathrm{idx}_{jk}]`."""
+        idx, w = lookup_taps(self.layout.factors, self.maps, [t.shape[:2] for t in self.textures], wi, wo)
+        out = []
+        for j in range(len(self.layout.factors)):
+            ij, wj = idx[4 * j:4 * j + 4], w[4 * j:4 * j + 4]
+            s = np.empty((table.shape[0], wi.shape[0]))
+            for c in range(table.shape[0]):
+                np.einsum("kn,kn->n", wj, table[c].take(ij), out=s[c])
+            out.append(s)
         return out
 
-    def _log_product(self, logs, wi, wo, lookups=None):
-        """kd + Σ_k α_k ∏ exp(lo + span · bilinear(u)): geometric lookups of log8 codes u =
-        codes/255 (or, with lo = 0 and span = 1, of u = log T: the float ``"log"`` model);
-        *lookups*: :meth:`lookups` of (wi, wo), when already computed."""
-        g = [np.broadcast_to(np.log(np.maximum(a, 1e-300)), (wi.shape[0], 3)).copy() for a in self.alphas]
-        lookups = self.lookups(wi, wo) if lookups is None else lookups
-        for k, (t, idx, w) in zip(self.layout.term_of_factor(), lookups):
-            u, lo, span = logs[t]
-            g[k] += lo + span * np.einsum("nk,nkc->nc", w, u[idx])
-        return self._sum(np.exp(gk) for gk in g)
+    def _constants(self, channels: int):
+        """α of each term, ``(K, C, 1)``, and kd ``(C,)``, for a table of *channels* (3 or
+        6: float | 8-bit) channels."""
+        reps = channels // 3
+        return np.tile(self.alphas, (1, reps))[:, :, None], np.tile(self.kd, reps)
 
-    def _sum(self, terms):
-        """kd + the sum of the term values ``(N, 3)`` (kd added only when nonzero: a pure
-        product keeps its exact arithmetic)."""
+    def _log_rows(self, table, wi, wo):
+        """:meth:`_log_product` in row chunks shared out between the cores."""
+        out = np.empty((wi.shape[0], table.shape[0]))
+        map_rows(lambda s, e: self._log_product(table, wi[s:e], wo[s:e]), wi.shape[0], EVAL_CHUNK, out)
+        return out
+
+    def _log_product(self, table, wi, wo):
+        """kd + Σ_k α_k exp Σ_{j ∈ J_k} lookup_j of a table of log T (the float ``"log"``
+        model, or the decoded 8-bit codes): ``(N, C)``."""
+        alphas, kd = self._constants(table.shape[0])
+        g = [np.log(np.maximum(a, 1e-300)) + np.zeros((1, wi.shape[0])) for a in alphas]
+        for k, s in zip(self.layout.term_of_factor(), self._lookups(table, wi, wo)):
+            g[k] += s
+        return self._sum((np.exp(gk) for gk in g), kd).T
+
+    def _sum(self, terms, kd):
+        """kd + the sum of the term values (kd added only when nonzero: a pure product keeps
+        its exact arithmetic)."""
         f = None
         for term in terms:
             f = term if f is None else f + term
-        return f + self.kd if self.has_kd else f
+        return f + kd[:, None] if self.has_kd else f
 
     @property
     def storage_8bit(self) -> str:
@@ -327,17 +346,16 @@ class FactoredBRDF(BRDFSource):
 
     def _eval(self, wi, wo):
         if self.interpolation == "log":
-            logs = [(lt.reshape(-1, 3), 0.0, 1.0) for lt in self.log_textures()]
-            return self._log_rows(logs, wi, wo)
-        return self._product(self.textures, wi, wo)
+            return self._log_rows(self._table(self.log_textures()), wi, wo)
+        return self._linear_rows(self._table(self.textures), wi, wo)
 
-    def _product(self, texs, wi, wo):
-        """kd + Σ_k α_k ∏ factor lookups with the given textures, at above-horizon pairs."""
-        f = [np.broadcast_to(a, (wi.shape[0], 3)).copy() for a in self.alphas]
-        for k, (t, idx, w) in zip(self.layout.term_of_factor(), self.lookups(wi, wo)):
-            flat = texs[t].reshape(-1, 3)
-            f[k] *= np.einsum("nk,nkc->nc", w, flat[idx])
-        return self._sum(f)
+    def _linear_rows(self, table, wi, wo):
+        """kd + Σ_k α_k ∏ linear lookups of a table of the texel values, at above-horizon pairs."""
+        alphas, kd = self._constants(table.shape[0])
+        f = [a + np.zeros((1, wi.shape[0])) for a in alphas]
+        for k, s in zip(self.layout.term_of_factor(), self._lookups(table, wi, wo)):
+            f[k] *= s
+        return self._sum(f, kd).T
 
     # -- storage --
     @property

@@ -27,11 +27,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._threads import cores
-from ..directions.spherical import half_vector
-from .layout import Layout, project
+from .layout import Layout, lookup_taps
 from .layouts import get_layout
 from .maps import get_map
-from .texture import bilinear_taps_into
 
 #: samples per chunk of the streaming passes
 CHUNK = 1 << 15
@@ -126,17 +124,7 @@ def taps(problem: Problem, wi: np.ndarray, wo: np.ndarray):
     w : (4F, N) float64
         Its weight. The log α column (weight 1 in every row) is implicit.
     """
-    h = half_vector(wi, wo)
-    n = wi.shape[0]
-    off = problem.offsets
-    k = 4 * len(problem.layout.factors)
-    idx = np.empty((k, n), dtype=np.int64)
-    w = np.empty((k, n), dtype=np.float64)
-    for j, (proj, t) in enumerate(problem.layout.factors):
-        hh, ww = problem.sizes[t]
-        st = problem.maps[t].forward(project(proj, wi, wo, h))
-        bilinear_taps_into(st, ww, hh, idx[4 * j:4 * j + 4], w[4 * j:4 * j + 4], off[t])
-    return idx, w
+    return lookup_taps(problem.layout.factors, problem.maps, problem.sizes, wi, wo)
 
 
 def rows_matrix(idx: np.ndarray, w: np.ndarray, n_unknowns: int) -> sp.csr_matrix:
@@ -223,11 +211,10 @@ def _index_dtype(n: int):
     return np.int32 if n * n < 2 ** 31 else np.int64
 
 
-def _gram_scatter(S: np.ndarray, D: np.ndarray, ii: np.ndarray, w: np.ndarray, wc: np.ndarray,
-                  csum: float) -> None:
-    """The body of :func:`gram_add` on compiled scatter-adds: pair by pair, the products
-    ``wc[a] * w[b]`` (a < b) go into ``S[ii[a], ii[b]]`` in sample order (the order
-    ``np.add.at`` adds them in), from a buffer that stays in cache."""
+def _pair_scatter(S: np.ndarray, ii: np.ndarray, w: np.ndarray, wc: np.ndarray) -> None:
+    """``S[ii[a], ii[b]] += wc[a] * w[b]`` for the tap pairs a < b of a chunk: compiled
+    scatter-adds pair by pair, in sample order (the order ``np.add.at`` adds them in),
+    from a product buffer that stays in cache."""
     n = S.shape[0]
     k, m = ii.shape
     Sf = S.reshape(-1)
@@ -237,6 +224,16 @@ def _gram_scatter(S: np.ndarray, D: np.ndarray, ii: np.ndarray, w: np.ndarray, w
         for b in range(a + 1, k):
             np.multiply(wa, w[b], out=buf)
             _st.coo_todense(n, n, m, ia, ii[b], buf, Sf, 0)
+
+
+def _gram_scatter(S: np.ndarray, D: np.ndarray, ii: np.ndarray, w: np.ndarray, wc: np.ndarray,
+                  csum: float) -> None:
+    """The body of :func:`gram_add` on compiled scatter-adds: the pairs (:func:`_pair_scatter`),
+    then the squares into ``D`` and the log α column into the last row of ``S``."""
+    _pair_scatter(S, ii, w, wc)
+    n = S.shape[0]
+    k, m = ii.shape
+    buf = np.empty(m)
     row = S[n - 1]
     if _ST_ND:
         one = np.ones(1, dtype=np.int64)
@@ -249,6 +246,30 @@ def _gram_scatter(S: np.ndarray, D: np.ndarray, ii: np.ndarray, w: np.ndarray, w
         D += np.bincount(ii.ravel(), weights=(wc * w).ravel(), minlength=n)
         row += np.bincount(ii.ravel(), weights=wc.ravel(), minlength=n)
     D[n - 1] += csum
+
+
+def _vector_scatter(S: np.ndarray, D: np.ndarray, r: np.ndarray, ii: np.ndarray, w: np.ndarray,
+                    wc: np.ndarray, cs: np.ndarray, cb: np.ndarray) -> None:
+    r"""Everything of a chunk that is a vector over the unknowns, tap by tap in one 5-wide
+    compiled multi-vector scatter: the right-hand sides ``r (n, 3) += Σ_s a_s cb_s``, the
+    log α column of the Gram ``S[n-1] += Σ_s a_s c_s`` and its diagonal
+    ``D += Σ_s Σ_k c_s w_{sk}^2`` (``wc = w · cs``; rows with ``cs = 0`` reach only ``r``)."""
+    n = r.shape[0]
+    k, m = ii.shape
+    x = np.empty((m, 5))
+    x[:, :3] = cb
+    x[:, 3] = cs
+    acc = np.zeros((n, 5))
+    ptr = _col_ptr(m, ii.dtype)
+    xf, af = x.reshape(-1), acc.reshape(-1)
+    for a in range(k):
+        x[:, 4] = wc[a]
+        _st.csc_matvecs(n, m, 5, ptr, ii[a], w[a], xf, af)
+    r += acc[:, :3]
+    r[n - 1] += cb.sum(axis=0)
+    S[n - 1] += acc[:, 3]
+    D += acc[:, 4]
+    D[n - 1] += float(cs.sum())
 
 
 def _scatter_ok(S: np.ndarray, D: np.ndarray) -> bool:
@@ -335,24 +356,6 @@ def rhs_add(r: np.ndarray, idx: np.ndarray, w: np.ndarray, cb: np.ndarray) -> No
     n = r.shape[0]
     r += np.bincount(idx.ravel(), weights=(w * cb).ravel(), minlength=n)
     r[n - 1] += cb.sum()
-
-
-def _rhs_add3(r: np.ndarray, ii: np.ndarray, w: np.ndarray, cb: np.ndarray) -> None:
-    """``r (n, 3) += Σ_s a_s cb_s`` for the three channels at once (``cb (m, 3)``,
-    C-contiguous ``r``): tap by tap, one compiled multi-vector scatter each."""
-    n = r.shape[0]
-    k, m = ii.shape
-    if _st is None or not r.flags.c_contiguous:
-        for ch in range(3):
-            rhs_add(r[:, ch], ii, w, cb[:, ch])
-        return
-    cb = np.ascontiguousarray(cb, dtype=np.float64)
-    ptr = _col_ptr(m, ii.dtype)
-    rf = r.reshape(-1)
-    xf = cb.reshape(-1)
-    for a in range(k):
-        _st.csc_matvecs(n, m, 3, ptr, ii[a], w[a], xf, rf)
-    r[n - 1] += cb.sum(axis=0)
 
 
 def texel_weight(idx: np.ndarray, w: np.ndarray, c: np.ndarray, n_unknowns: int) -> np.ndarray:
@@ -526,15 +529,14 @@ def _scatter_chunk(acc, n, idx, w, cb, cs, fused, all_shared, unit) -> None:
             rhs_add(r_[:, ch], idx, w, cb[:, ch])
         return
     ii = idx.astype(_index_dtype(n))
+    wc = w if unit else w * cs
     if all_shared:  # every row shared: no row to drop
-        _gram_scatter(S_, D_, ii, w, w if unit else w * cs, float(cs.sum()))
+        _pair_scatter(S_, ii, w, wc)
     else:
         keep = cs > 0
         if keep.any():
-            wk = w[:, keep]
-            ck = cs[keep]
-            _gram_scatter(S_, D_, np.ascontiguousarray(ii[:, keep]), wk, wk if unit else wk * ck, float(ck.sum()))
-    _rhs_add3(r_, ii, w, cb)
+            _pair_scatter(S_, np.ascontiguousarray(ii[:, keep]), w[:, keep], wc[:, keep])
+    _vector_scatter(S_, D_, r_, ii, w, wc, cs, cb)
 
 
 def _accumulate_chunks(problem, data, c_shared, used, chunk, parts, progress, fold=None):

@@ -1,14 +1,17 @@
-"""The study behind ``methods.BEST_OPTIONS`` (run by hand, not collected by pytest):
+"""The study that chose brdfactor 0.2's ``best`` settings, before ``fit --auto`` (run by hand,
+not collected by pytest; its figures are :data:`brdfactor.evaluation.methods.BEST_EVIDENCE`):
 
     OMP_NUM_THREADS=1 .venv/bin/python -m brdfactor.evaluation.tests.study_best [dense|scattered] [SOURCE...]
 
 Each candidate changes the paper's settings (linear interpolation, unorm8 storage) at
 the same 2048 texels (fast solver: the same solution as QMR); the ``log`` candidates
-switch to log interpolation (log8 storage), ``best`` is ``methods.BEST_OPTIONS``
-itself. ``dense``: an analytic anisotropic GGX, MERL-like materials (Neural-BRDF) and
-RGL materials, 50 000 fit pairs, 20 000 validation pairs. ``scattered``: three CURET
-samples, 5-fold held-out. Prints one JSON line per (source, candidate) with the 8-bit
-(each model's own storage) and float validation rel RMS, log RMSE and the sphere PSNR.
+switch to log interpolation (log8 storage). The ``best`` row is today's
+``methods.BEST_OPTIONS``, i.e. ``fit --auto`` within the default budget (its own candidates
+and their held-out errors are in each model's ``meta["auto"]``), so the rows place the
+0.2 choices beside it. ``dense``: an analytic anisotropic GGX, MERL-like materials
+(Neural-BRDF) and RGL materials, 50 000 fit pairs, 20 000 validation pairs. ``scattered``:
+three CURET samples, 5-fold held-out. Prints one JSON line per (source, candidate) with the
+8-bit (each model's own storage) and float validation rel RMS, log RMSE and the sphere PSNR.
 """
 import json
 import sys

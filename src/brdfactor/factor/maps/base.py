@@ -96,7 +96,9 @@ class HemisphereMap(abc.ABC):
     def forward(self, w) -> np.ndarray:
         """Directions ``(N, 3)`` -> texture coordinates ``(N, 2)`` (s, t)."""
         w = np.asarray(w, dtype=np.float64).reshape(-1, 3)
-        return 0.5 + 0.5 * self.shrink * self._to_square(w)
+        st = self._to_square(w) * (0.5 * self.shrink)
+        st += 0.5
+        return st
 
     def inverse(self, st) -> np.ndarray:
         """Texture coordinates ``(N, 2)`` -> unit directions ``(N, 3)``."""

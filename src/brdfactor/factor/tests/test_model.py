@@ -173,3 +173,32 @@ def test_float_and_8bit_evaluation_with_shared_lookups_is_the_two_evaluations():
     np.testing.assert_array_equal(f, fac.eval(wi, wo, check=False))
     np.testing.assert_array_equal(q, fac.eval(wi, wo, check=False, quantize=fac.storage_8bit))
     assert not f[:50].any() and f[50:].all()
+
+
+@pytest.mark.parametrize("name", [*sorted(LAYOUTS), "pqp+hd", "pqpd+pqp+hd"])
+@pytest.mark.parametrize("interpolation", ["log", "linear"])
+def test_every_layout_evaluates_its_lookups_of_textures_of_different_sizes(name, interpolation):
+    """The evaluation (all lookups of all textures gathered from one concatenated table)
+    equals the product of each factor's own lookup of its own texture
+    (:func:`~brdfactor.factor.texture.sample_texture`), texture by texture, with textures of
+    different sizes: ``exp`` of the lookup of ``log T`` for a log model."""
+    from brdfactor.directions.rusinkiewicz import difference_vector
+
+    lay = get_layout(name)
+    texs = [smooth_texture(6 + 3 * k, k)[:, : 5 + 2 * k] for k in range(lay.n_textures)]
+    alphas = np.array([[1.5, 1.0, 0.7]] * lay.n_terms)
+    fac = FactoredBRDF(texs, alphas, lay, "concentric", interpolation=interpolation)
+    wi, wo = sample_pairs(700, seed=11)
+    h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
+    dirs = {"wi": wi, "wo": wo, "h": h, "d": difference_vector(wi, wo, h)}
+    expect = np.zeros((len(wi), 3))
+    for k in range(lay.n_terms):
+        term = np.broadcast_to(alphas[k], (len(wi), 3)).copy()
+        for (proj, t), kk in zip(lay.factors, lay.term_of_factor()):
+            if kk != k:
+                continue
+            st = fac.maps[t].forward(dirs[proj])
+            term *= np.exp(sample_texture(np.log(texs[t]), st)) if interpolation == "log" \
+                else sample_texture(texs[t], st)
+        expect += term
+    np.testing.assert_allclose(fac.eval(wi, wo), expect, rtol=1e-12)
