@@ -316,8 +316,16 @@ class FactoredBRDF(BRDFSource):
 
     def _log_rows(self, table, wi, wo):
         """:meth:`_log_product` in row chunks shared out between the cores."""
+        return self._rows(self._log_product, table, wi, wo)
+
+    def _linear_rows(self, table, wi, wo):
+        """:meth:`_linear_product` in row chunks shared out between the cores."""
+        return self._rows(self._linear_product, table, wi, wo)
+
+    @staticmethod
+    def _rows(product, table, wi, wo):
         out = np.empty((wi.shape[0], table.shape[0]))
-        map_rows(lambda s, e: self._log_product(table, wi[s:e], wo[s:e]), wi.shape[0], EVAL_CHUNK, out)
+        map_rows(lambda s, e: product(table, wi[s:e], wo[s:e]), wi.shape[0], EVAL_CHUNK, out)
         return out
 
     def _log_product(self, table, wi, wo):
@@ -349,8 +357,9 @@ class FactoredBRDF(BRDFSource):
             return self._log_rows(self._table(self.log_textures()), wi, wo)
         return self._linear_rows(self._table(self.textures), wi, wo)
 
-    def _linear_rows(self, table, wi, wo):
-        """kd + Σ_k α_k ∏ linear lookups of a table of the texel values, at above-horizon pairs."""
+    def _linear_product(self, table, wi, wo):
+        """kd + Σ_k α_k ∏_{j ∈ J_k} lookup_j of a table of the texel values (the ``"linear"``
+        model): ``(N, C)``."""
         alphas, kd = self._constants(table.shape[0])
         f = [a + np.zeros((1, wi.shape[0])) for a in alphas]
         for k, s in zip(self.layout.term_of_factor(), self._lookups(table, wi, wo)):
