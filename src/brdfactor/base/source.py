@@ -196,10 +196,11 @@ class BRDFSource(abc.ABC):
             if isinstance(f, np.ndarray) and f.shape == (wi.shape[0], width) and f.dtype == np.float64 \
                     and f.flags.c_contiguous and f.flags.writeable:
                 return f  # a fresh array of fn's: no copy
-        out = np.zeros((wi.shape[0], width), dtype=np.float64)
-        if up.all():
+            out = np.empty((wi.shape[0], width), dtype=np.float64)
             out[:] = f
-        elif up.any():
+            return out
+        out = np.zeros((wi.shape[0], width), dtype=np.float64)
+        if up.any():
             out[up] = fn(wi[up], wo[up])
         return out
 

@@ -48,6 +48,12 @@ def project(name: str, wi: np.ndarray, wo: np.ndarray, h: np.ndarray | None = No
     raise unknown_choice("projection", name, PROJECTIONS)
 
 
+def texel_offsets(sizes) -> np.ndarray:
+    """First texel of each texture among the textures' texels concatenated in texture order,
+    and their total at the end: ``(T + 1,)`` int64 for *sizes* ``[(H, W), ...]``."""
+    return np.concatenate([[0], np.cumsum([h * w for h, w in sizes])]).astype(np.int64)
+
+
 def lookup_taps(factors, maps, sizes, wi: np.ndarray, wo: np.ndarray):
     r"""The bilinear taps of every lookup of a layout, tap-major: the rows :math:`a_s` of
     the homomorphic system, and what a model's evaluation sums,
@@ -72,7 +78,7 @@ def lookup_taps(factors, maps, sizes, wi: np.ndarray, wo: np.ndarray):
     """
     h = half_vector(wi, wo)
     n = wi.shape[0]
-    off = np.concatenate([[0], np.cumsum([hh * ww for hh, ww in sizes])]).astype(np.int64)
+    off = texel_offsets(sizes)
     k = 4 * len(factors)
     idx = np.empty((k, n), dtype=np.int64)
     w = np.empty((k, n), dtype=np.float64)

@@ -44,7 +44,7 @@ from .._threads import map_rows
 from ..base.source import BRDFSource
 from ..errors import InputError, unknown_choice
 from . import bfac
-from .layout import Layout, lookup_taps
+from .layout import Layout, lookup_taps, texel_offsets
 from .layouts import get_layout
 from .maps import get_map
 from .report import FitReport
@@ -215,11 +215,18 @@ class FactoredBRDF(BRDFSource):
         """Bilinear taps of every factor: list of ``(texture index, idx (N,4), w (N,4))``,
         ``idx`` the texel of that texture (:func:`~brdfactor.factor.layout.lookup_taps`
         less the texture's offset)."""
-        sizes = [t.shape[:2] for t in self.textures]
-        idx, w = lookup_taps(self.layout.factors, self.maps, sizes, wi, wo)
-        off = np.concatenate([[0], np.cumsum([h * w_ for h, w_ in sizes])])
+        idx, w = self._taps(wi, wo)
+        off = texel_offsets(self._sizes)
         return [(t, idx[4 * j:4 * j + 4].T - off[t], w[4 * j:4 * j + 4].T)
                 for j, (_, t) in enumerate(self.layout.factors)]
+
+    @property
+    def _sizes(self) -> list:
+        return [t.shape[:2] for t in self.textures]
+
+    def _taps(self, wi, wo):
+        """:func:`~brdfactor.factor.layout.lookup_taps` of this model's factors and textures."""
+        return lookup_taps(self.layout.factors, self.maps, self._sizes, wi, wo)
 
     def _textures(self, enc):
         if enc is None:
@@ -298,7 +305,7 @@ class FactoredBRDF(BRDFSource):
     def _lookups(self, table, wi, wo) -> list:
         r"""Bilinear lookups of every factor in *table* (:meth:`_table`): one ``(C, N)``
         array per factor, :math:`\sum_{k=1}^4 w_{jk}\, T_c[\mathrm{idx}_{jk}]`."""
-        idx, w = lookup_taps(self.layout.factors, self.maps, [t.shape[:2] for t in self.textures], wi, wo)
+        idx, w = self._taps(wi, wo)
         out = []
         for j in range(len(self.layout.factors)):
             ij, wj = idx[4 * j:4 * j + 4], w[4 * j:4 * j + 4]

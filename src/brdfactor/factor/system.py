@@ -27,7 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._threads import cores
-from .layout import Layout, lookup_taps
+from .layout import Layout, lookup_taps, texel_offsets
 from .layouts import get_layout
 from .maps import get_map
 
@@ -82,7 +82,7 @@ class Problem:
     @property
     def offsets(self) -> np.ndarray:
         """First unknown of each texture, and the total texel count at the end."""
-        return np.concatenate([[0], np.cumsum([h * w for h, w in self.sizes])]).astype(np.int64)
+        return texel_offsets(self.sizes)
 
     @property
     def n_texels(self) -> int:
@@ -158,8 +158,6 @@ try:  # scipy's compiled scatter-adds (release the GIL; exact for repeated indic
     _st.coo_todense, _st.csc_matvecs  # noqa: B018 (present in this scipy?)
 except (ImportError, AttributeError):  # pragma: no cover - other scipy layouts
     _st = None
-#: 1-D scatter-add (scipy >= 1.15); bincount otherwise
-_ST_ND = _st is not None and hasattr(_st, "coo_todense_nd")
 
 
 def _self_check() -> bool:
@@ -175,10 +173,6 @@ def _self_check() -> bool:
         ref = np.zeros(n * n)
         np.add.at(ref, i * n + j, v)
         ok = np.array_equal(S, ref)
-        if _ST_ND:
-            D = np.zeros(n)
-            _st.coo_todense_nd(np.ones(1, dtype=np.int64), m, 1, i, v, D, 0)
-            ok &= np.array_equal(D, np.bincount(i, weights=v, minlength=n))
         r = np.zeros((n, 3))
         x = np.arange(12.0).reshape(m, 3)
         _st.csc_matvecs(n, m, 3, np.arange(m + 1, dtype=np.int32), i, v, x.reshape(-1), r.reshape(-1))
@@ -191,7 +185,6 @@ def _self_check() -> bool:
 
 if _st is not None and not _self_check():  # pragma: no cover
     _st = None
-    _ST_ND = False
 
 _ARANGE: dict = {}
 
@@ -227,48 +220,38 @@ def _pair_scatter(S: np.ndarray, ii: np.ndarray, w: np.ndarray, wc: np.ndarray) 
 
 
 def _gram_scatter(S: np.ndarray, D: np.ndarray, ii: np.ndarray, w: np.ndarray, wc: np.ndarray,
-                  csum: float) -> None:
+                  cs: np.ndarray) -> None:
     """The body of :func:`gram_add` on compiled scatter-adds: the pairs (:func:`_pair_scatter`),
-    then the squares into ``D`` and the log α column into the last row of ``S``."""
+    then the squares into ``D`` and the log α column into the last row of ``S``
+    (:func:`_vector_scatter` without right-hand sides)."""
     _pair_scatter(S, ii, w, wc)
+    _vector_scatter(S, D, None, ii, w, wc, cs, None)
+
+
+def _vector_scatter(S: np.ndarray, D: np.ndarray, r, ii: np.ndarray, w: np.ndarray,
+                    wc: np.ndarray, cs: np.ndarray, cb) -> None:
+    r"""Everything of a chunk that is a vector over the unknowns, tap by tap in one
+    compiled multi-vector scatter: the log α column of the Gram ``S[n-1] += Σ_s a_s c_s``,
+    its diagonal ``D += Σ_s Σ_k c_s w_{sk}^2`` (``wc = w · cs``; rows with ``cs = 0`` reach
+    only ``r``) and, unless *r* is None, the right-hand sides ``r (n, 3) += Σ_s a_s cb_s``."""
     n = S.shape[0]
     k, m = ii.shape
-    buf = np.empty(m)
-    row = S[n - 1]
-    if _ST_ND:
-        one = np.ones(1, dtype=np.int64)
-        for a in range(k):
-            np.multiply(wc[a], w[a], out=buf)
-            _st.coo_todense_nd(one, m, 1, ii[a], buf, D, 0)
-            # log α column: a_s[alpha] = 1
-            _st.coo_todense_nd(one, m, 1, ii[a], wc[a], row, 0)
-    else:  # pragma: no cover - older scipy
-        D += np.bincount(ii.ravel(), weights=(wc * w).ravel(), minlength=n)
-        row += np.bincount(ii.ravel(), weights=wc.ravel(), minlength=n)
-    D[n - 1] += csum
-
-
-def _vector_scatter(S: np.ndarray, D: np.ndarray, r: np.ndarray, ii: np.ndarray, w: np.ndarray,
-                    wc: np.ndarray, cs: np.ndarray, cb: np.ndarray) -> None:
-    r"""Everything of a chunk that is a vector over the unknowns, tap by tap in one 5-wide
-    compiled multi-vector scatter: the right-hand sides ``r (n, 3) += Σ_s a_s cb_s``, the
-    log α column of the Gram ``S[n-1] += Σ_s a_s c_s`` and its diagonal
-    ``D += Σ_s Σ_k c_s w_{sk}^2`` (``wc = w · cs``; rows with ``cs = 0`` reach only ``r``)."""
-    n = r.shape[0]
-    k, m = ii.shape
-    x = np.empty((m, 5))
-    x[:, :3] = cb
-    x[:, 3] = cs
-    acc = np.zeros((n, 5))
+    nr = 0 if r is None else 3
+    x = np.empty((m, nr + 2))
+    if nr:
+        x[:, :3] = cb
+    x[:, nr] = cs
+    acc = np.zeros((n, nr + 2))
     ptr = _col_ptr(m, ii.dtype)
     xf, af = x.reshape(-1), acc.reshape(-1)
     for a in range(k):
-        x[:, 4] = wc[a]
-        _st.csc_matvecs(n, m, 5, ptr, ii[a], w[a], xf, af)
-    r += acc[:, :3]
-    r[n - 1] += cb.sum(axis=0)
-    S[n - 1] += acc[:, 3]
-    D += acc[:, 4]
+        x[:, nr + 1] = wc[a]
+        _st.csc_matvecs(n, m, nr + 2, ptr, ii[a], w[a], xf, af)
+    if nr:
+        r += acc[:, :3]
+        r[n - 1] += cb.sum(axis=0)
+    S[n - 1] += acc[:, nr]
+    D += acc[:, nr + 1]
     D[n - 1] += float(cs.sum())
 
 
@@ -310,7 +293,7 @@ def gram_add(S: np.ndarray, D: np.ndarray, idx: np.ndarray, w: np.ndarray, c: np
     if _scatter_ok(S, D):
         ii = np.ascontiguousarray(idx, dtype=_index_dtype(n))
         _gram_scatter(S, D, ii, np.ascontiguousarray(w, dtype=np.float64),
-                      np.ascontiguousarray(wc, dtype=np.float64), float(c.sum()))
+                      np.ascontiguousarray(wc, dtype=np.float64), np.ascontiguousarray(c, dtype=np.float64))
         return
     k, m = idx.shape
     key_dtype = _index_dtype(n)

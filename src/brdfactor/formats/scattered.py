@@ -215,7 +215,7 @@ def _sample_set(path, pool, wi, wo, f, empty, weight) -> SampleSet:
         rows = np.flatnonzero(keep)  # row gathers: np.take is faster than boolean indexing
         wi, wo, f = _map(pool, lambda a: np.take(a, rows, axis=0), (wi, wo, f))
         weight = None if weight is None else weight[rows]
-    return SampleSet(wi, wo, f.astype(np.float64, copy=False), weight=weight,
+    return SampleSet(wi, wo, f, weight=weight,
                      meta={"below_horizon_dropped": n_drop} if n_drop else {})
 
 

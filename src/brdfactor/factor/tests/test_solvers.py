@@ -129,7 +129,6 @@ def test_numpy_fallback_of_the_compiled_scatter(monkeypatch):
     data = _data(2500, mask=True)
     fast = normal_equations(prob, data, chunk=600)
     monkeypatch.setattr(system, "_st", None)
-    monkeypatch.setattr(system, "_ST_ND", False)
     slow = normal_equations(prob, data, chunk=600)
     for ch in range(3):
         np.testing.assert_allclose(fast.gram(ch), slow.gram(ch), rtol=1e-12, atol=1e-12)
