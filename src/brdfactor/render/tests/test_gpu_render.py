@@ -156,6 +156,27 @@ def test_eight_point_and_directional_lights(renderer, scene):
     np.testing.assert_allclose(single, res.hdr, rtol=5e-3, atol=1e-3)
 
 
+def test_light_loop_specialised_to_the_count_renders_what_the_frames_count_renders(renderer, scene, monkeypatch):
+    """Pipelines unrolled for 0..SPECIALISED_LIGHTS lights and the one that reads the count
+    from the frame (more lights, or specialisation off) are the same shader."""
+    from brdfactor.render import renderer as rmod
+    mesh, cam, gb = scene
+    fac = FactoredBRDF([smooth_texture(16, 3), smooth_texture(16, 4)], [1.0, 0.8, 0.6], "pqp", "concentric")
+    many = some_lights(rmod.SPECIALISED_LIGHTS + 3)
+    res = renderer.render(mesh, fac, cam, many, texture_format="float16")  # the frame's count
+    cpu, _ = cpu_shade(gb, lambda l, v: fac.eval(l, v, quantize=16), cam, many)
+    assert psnr(res.image / 255.0, cpu, gb.mask) >= TOL["gpu_cpu_psnr"]
+    assert any(k[-2:] == ("lights", None) for k in renderer._pipelines)
+    specialised = {n: renderer.render(mesh, fac, cam, many[:n], texture_format="float16").hdr for n in (0, 1, 3)}
+    assert {("lights", n) for n in specialised} <= {k[-2:] for k in renderer._pipelines}
+    monkeypatch.setattr(rmod, "SPECIALISED_LIGHTS", -1)
+    dynamic = rmod.Renderer(device=renderer.device)
+    for n, hdr in specialised.items():
+        np.testing.assert_allclose(dynamic.render(mesh, fac, cam, many[:n], texture_format="float16").hdr, hdr,
+                                   rtol=1e-3, atol=1e-6)
+    assert not np.any(specialised[0])
+
+
 def test_exposure_and_below_horizon_lights(renderer, scene):
     mesh, cam, gb = scene
     fac = FactoredBRDF([smooth_texture(8, 5), smooth_texture(8, 6)], 1.0, "pqp")

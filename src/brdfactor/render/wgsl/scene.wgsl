@@ -28,6 +28,19 @@ struct Light {
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> lights: array<Light>;
 
+// The number of lights: a pipeline constant, so that the driver can unroll the light loop
+// (brdfactor.render.renderer specialises the shading pipeline to each frame's light count,
+// up to renderer.SPECIALISED_LIGHTS); DYNAMIC_LIGHTS, the default, reads it from the frame.
+const DYNAMIC_LIGHTS: u32 = 4294967295u;
+override LIGHTS: u32 = DYNAMIC_LIGHTS;
+
+fn light_count() -> u32 {
+    if (LIGHTS == DYNAMIC_LIGHTS) {
+        return frame.flags.x;
+    }
+    return LIGHTS;
+}
+
 struct VsIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
@@ -97,12 +110,13 @@ fn shade(s: Surface) -> vec3<f32> {
         return radiance;
     }
     // the view part of the BRDF, for the point lights (none: skipped; zero-initialised)
+    let n_lights = light_count();
     var fv: BrdfView;
-    if (frame.flags.x > 0u) {
+    if (n_lights > 0u) {
         fv = brdf_view(v);
     }
     radiance = env_radiance(s, v, vw, fv);
-    for (var k = 0u; k < frame.flags.x; k = k + 1u) {
+    for (var k = 0u; k < n_lights; k = k + 1u) {
         let light = lights[k];
         var lw = light.position.xyz;
         var e = light.intensity.xyz;
