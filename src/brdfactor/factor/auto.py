@@ -83,6 +83,7 @@ SCATTERED_PRIOR = {"pairs": 10_000, "weights": (0.03, 0.1)}
 #: seed stream of the interpolant pairs
 PRIOR_STREAM = 0x1A7
 POLAR3 = ("polar", "polar_sqrt", "polar")  # p(θi, θo), q(θh), r(θd) of a polar pqpd
+POLAR4 = ["polar", "polar_sqrt", "polar", "polar"]  # p(θi), q(θh), r(θo), s(θd) of a polar pqrd
 
 
 @dataclass(frozen=True)
@@ -135,11 +136,14 @@ def candidates(isotropic: bool, budget: int = DEFAULT_BUDGET) -> list:
         specs += [("pqpd", list(POLAR3), True, None, LAM_POLAR),
                   ("pqpd+pqpd", list(POLAR3) * 2, True, None, LAM_POLAR),
                   ("pqpd+pqpd+pqpd", list(POLAR3) * 3, True, None, LAM_POLAR),
-                  ("pqpd+hd", list(POLAR3) + ["concentric", "concentric"], True, POLAR_MAX, LAM_2D),
-                  # the same with h polar: the 2-D texels all go to d(θd, φd) (RGL: 3-13 % lower error)
+                  # h polar: the 2-D texels all go to d(θd, φd) (RGL: 3-13 % lower error than a 2-D h)
                   ("pqpd+hd", list(POLAR3) + ["polar_sqrt", "concentric"], True, POLAR_MAX, LAM_2D),
                   # and two such hd terms (RGL: 3-6 % lower again, 26² d maps)
-                  ("pqpd+hd+hd", list(POLAR3) + ["polar_sqrt", "concentric"] * 2, True, POLAR_MAX, LAM_2D)]
+                  ("pqpd+hd+hd", list(POLAR3) + ["polar_sqrt", "concentric"] * 2, True, POLAR_MAX, LAM_2D),
+                  # the same with separate p(θi), r(θo): measured tables need not be reciprocal
+                  # (RGL chm_mint: RMS of ½ log f(ωi, ωo)/f(ωo, ωi) is 0.52, 0.27 of it left after a
+                  # g(θi) − g(θo) term); held-out log RMSE 0.462 → 0.393 at 24² d maps
+                  ("pqrd+hd+hd", POLAR4 + ["polar_sqrt", "concentric"] * 2, True, POLAR_MAX, LAM_2D)]
     else:  # 2-D maps only: kd and a second product
         specs += [("pqp", "parabolic", True, None, LAM_2D), ("pqp+pqp", "parabolic", True, None, LAM_2D)]
     out = []

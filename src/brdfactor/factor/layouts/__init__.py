@@ -6,6 +6,7 @@ Every module of this package that lists layouts in ``LAYOUTS`` registers them in
 ``pqp``   p(ωi)·q(h)·p(ωo) — the 2001 paper's reciprocal layout (default);
 ``pqr``   p(ωi)·q(h)·r(ωo) — separate maps, for non-reciprocal data;
 ``pqpd``  p(ωi)·q(h)·p(ωo)·r(d) — four factors, three maps;
+``pqrd``  p(ωi)·q(h)·r(ωo)·s(d) — four factors, four maps, for non-reciprocal data;
 ``pp``    p(ωi)·p(ωo) — a separable, reciprocal two-factor model;
 ``hd``    q(h)·r(d) — half/difference factorization (Rusinkiewicz 1998 coordinates).
 

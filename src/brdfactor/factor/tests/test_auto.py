@@ -6,7 +6,8 @@ import pytest
 from brdfactor import open_source
 from brdfactor.cli.main import main
 from brdfactor.errors import InputError
-from brdfactor.factor.auto import DEFAULT_BUDGET, auto_fit, candidates, storage_bytes
+from brdfactor.factor.auto import (DEFAULT_BUDGET, POLAR3, POLAR_MAX, Candidate, _largest, auto_fit, candidates,
+                                   storage_bytes)
 from brdfactor.factor.config import FitConfig
 from brdfactor.factor.fit import fit
 from brdfactor.factor.model import FactoredBRDF
@@ -125,7 +126,9 @@ def test_auto_samples_a_sharp_measured_highlight_instead_of_extrapolating_it():
     keep = (wi[:, 2] > 0.05) & (wo[:, 2] > 0.05)
     wi, wo = wi[keep], wo[keep]
     f = src.eval(wi, wo)
-    cand = [c for c in candidates(True, DEFAULT_BUDGET) if c.label.startswith("kd + pqpd+hd [")][:1]
+    maps = list(POLAR3) + ["concentric", "concentric"]  # kd + a polar product + an hd term of 2-D maps
+    res = _largest("pqpd+hd", maps, True, DEFAULT_BUDGET, fixed=POLAR_MAX)
+    cand = [Candidate("pqpd+hd", {"layout": "pqpd+hd", "map": maps, "resolution": res, "lam": 0.01, "kd": True})]
     fac = auto_fit(src, FitConfig(samples=40000, validation=0, steps=8), select_pairs=8000, progress=False,
                    candidates_=cand)
     g = fac.eval(wi, wo, quantize="log8")

@@ -109,7 +109,7 @@ def test_pqr_tells_light_from_view():
                                atol=TOL["planted_fit"])
 
 
-@pytest.mark.parametrize("layout", ["pqr", "hd", "pqpd"])
+@pytest.mark.parametrize("layout", ["pqr", "hd", "pqpd", "pqrd"])
 def test_exactly_representable_non_reciprocal_source(layout):
     """An analytic non-reciprocal BRDF whose log is linear in every lookup's parabolic
     coordinates lies in the model class (8² textures, shrink 7/8): the fit from random
