@@ -399,9 +399,10 @@ class Renderer:
 
     def _shade_pipeline(self, material, gmat, variant, n_lights: int):
         """The shading pipeline of a cached material, environment shader variant (``None``:
-        none) and light count: specialised to counts up to :data:`SPECIALISED_LIGHTS`
-        (an unrolled light loop: 5–10 % faster frames on lavapipe), else one that reads
-        the count from the frame."""
+        none) and light count: specialised to counts up to :data:`SPECIALISED_LIGHTS` (the
+        driver unrolls the light loop: with one light, as under an environment with one key
+        light, 5–10 % faster frames on lavapipe; equal at 2–8), else one that reads the count
+        from the frame."""
         lights = n_lights if n_lights <= SPECIALISED_LIGHTS else None
         key = gmat["key"] + (("env",) + tuple(variant) if variant is not None else ()) + ("lights", lights)
         pipe = self._pipelines.get(key)
