@@ -10,6 +10,7 @@ from brdfactor.factor.auto import (DEFAULT_BUDGET, POLAR3, POLAR_MAX, Candidate,
                                    storage_bytes)
 from brdfactor.factor.config import FitConfig
 from brdfactor.factor.fit import fit
+from brdfactor.factor.layouts import get_layout
 from brdfactor.factor.model import FactoredBRDF
 from brdfactor.factor.system import Problem
 
@@ -35,6 +36,18 @@ def test_a_fitted_candidate_has_the_shape_auto_counted():
     m = fit(open_source("ggx:alpha=0.3"), FitConfig(samples=2000, validation=0, **c.options), progress=False)
     assert [t.shape[:2] for t in m.textures] == [(1, r) for r in c.options["resolution"]]
     assert m.storage_bytes(8) == c.storage_bytes() - (0 if m.has_kd else 12)
+
+
+def test_isotropic_candidates_include_a_non_reciprocal_model_within_the_default_budget():
+    """Measured tables need not be reciprocal: among the isotropic candidates at the default
+    budget is one whose factors at ωi and at ωo are different textures (kd + pqrd+hd+hd)."""
+    def non_reciprocal(c):
+        factors = get_layout(c.options["layout"]).factors
+        at_wi, at_wo = ({t for p, t in factors if p == w} for w in ("wi", "wo"))
+        return bool(at_wi and at_wo) and at_wi.isdisjoint(at_wo)
+
+    assert [c.options["layout"] for c in candidates(True, DEFAULT_BUDGET) if non_reciprocal(c)] == ["pqrd+hd+hd"]
+    assert not any(non_reciprocal(c) for c in candidates(False, DEFAULT_BUDGET))
 
 
 def test_the_default_budget_is_the_papers_two_32_maps():
