@@ -83,7 +83,7 @@ SCATTERED_PRIOR = {"pairs": 10_000, "weights": (0.03, 0.1)}
 #: seed stream of the interpolant pairs
 PRIOR_STREAM = 0x1A7
 POLAR3 = ("polar", "polar_sqrt", "polar")  # p(θi, θo), q(θh), r(θd) of a polar pqpd
-POLAR4 = ["polar", "polar_sqrt", "polar", "polar"]  # p(θi), q(θh), r(θo), s(θd) of a polar pqrd
+POLAR4 = ("polar", "polar_sqrt", "polar", "polar")  # p(θi), q(θh), r(θo), s(θd) of a polar pqrd
 
 
 @dataclass(frozen=True)
@@ -143,7 +143,7 @@ def candidates(isotropic: bool, budget: int = DEFAULT_BUDGET) -> list:
                   # the same with separate p(θi), r(θo): measured tables need not be reciprocal
                   # (RGL chm_mint: RMS of ½ log f(ωi, ωo)/f(ωo, ωi) is 0.52, 0.27 of it left after a
                   # g(θi) − g(θo) term); held-out log RMSE 0.462 → 0.393 at 24² d maps
-                  ("pqrd+hd+hd", POLAR4 + ["polar_sqrt", "concentric"] * 2, True, POLAR_MAX, LAM_2D)]
+                  ("pqrd+hd+hd", list(POLAR4) + ["polar_sqrt", "concentric"] * 2, True, POLAR_MAX, LAM_2D)]
     else:  # 2-D maps only: kd and a second product
         specs += [("pqp", "parabolic", True, None, LAM_2D), ("pqp+pqp", "parabolic", True, None, LAM_2D)]
     out = []
