@@ -89,6 +89,8 @@ TOL = {
     "env_furnace_gpu": 2e-3,   # white env on the GPU: radiance vs the albedo (float16 tables and target)
     "env_albedo": 1e-2,        # the lobe table's directional albedo vs a fine quadrature of the model (relative)
     "env_realtime_mc_psnr": 35.0,  # dB: real-time vs Monte Carlo of the same factored model (the target)
+    "sampler_weight_max": 50.0,  # largest f cos / pdf of the factored sampler over its mean (a sharp polar_sqrt
+                                 # lobe, 200k samples: measured 7; 4.7e4 when the pdf vanished at the pole)
     "env_anisotropy_corr": 0.9,  # correlation of the anisotropy signal (image - image with tangents turned 90°)
                                  # real-time vs exact quadrature (satin, studio: measured 0.94 / 0.97 with 4 taps)
 }

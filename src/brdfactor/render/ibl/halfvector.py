@@ -64,6 +64,13 @@ class TexelDensity:
         return np.where(ok, p_st / np.where(ok, jac, 1.0), 0.0)
 
 
+def polar_angle(w: np.ndarray) -> np.ndarray:
+    """θ ``(N,)`` of directions ``w (N, 3)``, as ``atan2(|w_xy|, w_z)``: exact near the pole,
+    where ``arccos(w_z)`` cannot tell θ = 10⁻⁸ from 0 (a central difference of it for
+    dθ/ds was then 0, the density 0, and a sample drawn there weighed 10⁴ times the mean)."""
+    return np.arctan2(np.hypot(w[:, 0], w[:, 1]), w[:, 2])
+
+
 class PolarDensity:
     """The density of h from a 1-D table over θ_h (a height-1 texture; module docstring)."""
 
@@ -76,7 +83,7 @@ class PolarDensity:
 
     def _theta(self, s: np.ndarray) -> np.ndarray:
         st = np.stack([s, np.full_like(s, 0.5)], axis=1)
-        return np.arccos(np.clip(self.map.inverse(st)[:, 2], -1.0, 1.0))
+        return polar_angle(self.map.inverse(st))
 
     def _dtheta_ds(self, s: np.ndarray) -> np.ndarray:
         lo, hi = np.clip(s - DS_STEP, 0.0, 1.0), np.clip(s + DS_STEP, 0.0, 1.0)
@@ -92,8 +99,7 @@ class PolarDensity:
     def pdf(self, h) -> np.ndarray:
         h = np.asarray(h, dtype=np.float64).reshape(-1, 3)
         s = np.clip(self.map.forward(h)[:, 0], 0.0, 1.0)
-        theta = np.arccos(np.clip(h[:, 2], -1.0, 1.0))
-        return np.where(h[:, 2] > 0, self._density(s, theta, self.distribution.pdf(s)), 0.0)
+        return np.where(h[:, 2] > 0, self._density(s, polar_angle(h), self.distribution.pdf(s)), 0.0)
 
     def _density(self, s, theta, p_s):
         jac = 2.0 * np.pi * np.sin(theta) * self._dtheta_ds(s)   # dω / (ds dφ/2π)

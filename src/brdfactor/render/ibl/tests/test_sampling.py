@@ -13,7 +13,7 @@ from brdfactor.factor.model import FactoredBRDF
 from brdfactor.render.envmaps import get_envmap, read_envmap
 from brdfactor.render.ibl import (CosineHemisphere, EnvironmentSampler, FactoredSampler, Piecewise2D,
                                   PolarDensity, brdf_sampler)
-from brdfactor.testing import shared_path
+from brdfactor.testing import TOL, shared_path
 
 from .support import PolarTestMap, chi2_test
 
@@ -94,6 +94,27 @@ def test_polar_table_sampler_draws_its_density():
     sampler = FactoredSampler(fac)
     assert isinstance(sampler.densities[0], PolarDensity)
     _assert_fits(*_local(sampler, 40.0))
+
+
+def test_polar_density_is_exact_at_the_pole():
+    """A √θh table's density diverges like θ^(-3/2) toward the pole (uniform in s, θ = (π/2)s²),
+    and h drawn there must carry it: with θ from ``arccos(h_z)`` the density was 0 below
+    θ ≈ 10⁻⁷, so the rare sample that landed there weighed 10⁴ times the mean."""
+    s = (np.arange(128) + 0.5) / 128
+    q = np.exp(-(0.5 * np.pi * s * s / 0.005) ** 2)[None, :, None].repeat(3, 2) + 1e-3
+    fac = FactoredBRDF([np.ones((8, 8, 3)), q], alpha=1.0, maps=["parabolic", "polar_sqrt"])
+    sampler = FactoredSampler(fac)
+    density = sampler.densities[0]
+    theta = np.array([1e-10, 1e-8, 1e-6, 1e-5])  # all in the first bin (s < 1/128)
+    h = np.stack([np.sin(theta), np.zeros_like(theta), np.cos(theta)], axis=1)
+    p = density.pdf(h)
+    np.testing.assert_allclose(p / p[-1], (theta[-1] / theta) ** 1.5, rtol=1e-3)
+    wo = _view(40.0, 200_000)
+    wi, pdf = sampler.sample(np.random.default_rng(3).random((wo.shape[0], 2)), wo)
+    ok = pdf > 0
+    w = fac.eval(wi[ok], wo[ok], check=False).mean(axis=1) * wi[ok, 2] / pdf[ok]
+    print(f"f cos / pdf: max {w.max():.3g}, mean {w.mean():.3g}")
+    assert w.max() <= TOL["sampler_weight_max"] * w.mean()
 
 
 def test_mixture_of_h_factors_and_diffuse_part_draws_its_density(glossy_fit):
