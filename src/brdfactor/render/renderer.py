@@ -42,6 +42,7 @@ from ..factor.model import FactoredBRDF
 from ..factor.texture import LOG8_FLOOR, encode_log8
 from .gpu import get_device
 from .ibl.envgpu import EnvBinder
+from .ibl.tables import METHODS as ENV_METHODS
 from .ibl.ggx import GGXMaterial
 from .ibl.realtime import EnvLighting, prepare_environment
 from .materials import LambertMaterial, TabulatedMaterial
@@ -187,6 +188,10 @@ class Renderer:
     env_diffuse : {"sh", "layer"}
         How a factored material's diffuse part gathers an environment (:mod:`brdfactor.render.ibl.realtime`;
         default nine SH coefficients).
+    env_method : {"auto", "lobe", "fis"}
+        A factored material's environment table (:mod:`brdfactor.render.ibl.tables`): the lobe
+        table, filtered importance sampling with the model's own h densities, or (default) FIS
+        only where the lobe is sharper than the lobe table holds.
 
     Materials are a :class:`~brdfactor.factor.FactoredBRDF`, a
     :class:`~brdfactor.render.materials.LambertMaterial` or a
@@ -198,7 +203,8 @@ class Renderer:
     """
 
     def __init__(self, *, texture_format: str | None = DEFAULT_TEXTURE_FORMAT, hdr_format: str = "rgba16float",
-                 msaa: int = 1, cull: str = "back", device=None, env_taps=1, env_diffuse: str = "sh"):
+                 msaa: int = 1, cull: str = "back", device=None, env_taps=1, env_diffuse: str = "sh",
+                 env_method: str = "auto"):
 
         self.wgpu = require("wgpu", "GPU rendering")
         if texture_format is not None and texture_format not in TEXTURE_FORMATS:
@@ -209,6 +215,8 @@ class Renderer:
             raise InputError(f"msaa must be 1 or 4, got {msaa!r}")
         if cull not in ("back", "none"):
             raise unknown_choice("cull mode", cull, ["back", "none"])
+        if env_method not in ENV_METHODS:
+            raise unknown_choice("environment lighting method", env_method, ENV_METHODS)
         self.texture_format = texture_format
         self.hdr_format = hdr_format
         self.msaa = msaa
@@ -220,7 +228,7 @@ class Renderer:
         self._pipelines = {}
         self._lights_buf = None
         self._wait_mode = None
-        self._env_options = (env_taps, env_diffuse)
+        self._env_options = (env_taps, env_diffuse, env_method)
         self._env_binder = None
         self._lightings = {}
         self._frame_buf = self.device.create_buffer(
@@ -431,8 +439,8 @@ class Renderer:
     def env_binder(self) -> EnvBinder:
         """The GPU resources of environments and lobe tables (:class:`~brdfactor.render.ibl.envgpu.EnvBinder`)."""
         if self._env_binder is None:
-            taps, diffuse = self._env_options
-            self._env_binder = EnvBinder(self.device, taps=taps, diffuse=diffuse)
+            taps, diffuse, method = self._env_options
+            self._env_binder = EnvBinder(self.device, taps=taps, diffuse=diffuse, method=method)
         return self._env_binder
 
     # ------------------------------------------------------------------ per frame

@@ -12,8 +12,8 @@ import numpy as np
 
 from ..._optional import require
 from .ggx import DFG_RES, GGX_LAYERS, dfg_table, ggx_stack
-from .lobefit import fit_view_table
 from .shading import ENV_UNIFORM_BYTES, env_kind, env_uniform, table_textures
+from .tables import fit_env_table
 
 #: float16 range: prefiltered radiance above it is clipped on upload
 HALF_MAX = 65504.0
@@ -30,10 +30,10 @@ def _rgba16(data: np.ndarray) -> np.ndarray:
 class EnvBinder:
     """Bind group 2 of the environment term for (material, environment) pairs."""
 
-    def __init__(self, device, *, taps=1, diffuse: str = "sh"):
+    def __init__(self, device, *, taps=1, diffuse: str = "sh", method: str = "auto"):
         self.wgpu = require("wgpu", "GPU rendering")
         self.device = device
-        self.taps, self.diffuse = taps, diffuse
+        self.taps, self.diffuse, self.method = taps, diffuse, method
         self._layouts, self._tables, self._envs, self._groups = {}, {}, {}, {}
         self.layer_sampler = device.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="nearest",
                                                    address_mode_u="repeat", address_mode_v="clamp-to-edge",
@@ -54,11 +54,11 @@ class EnvBinder:
         return tex, view
 
     def table(self, material):
-        """The lobe table of a factored *material* (fitted once, cached)."""
-        key = (id(material), self.taps)
+        """The lobe table or FIS taps of a factored *material* (:mod:`.tables`; fitted once, cached)."""
+        key = (id(material), self.taps, self.method)
         hit = self._tables.get(key)
         if hit is None or hit[0] is not material:
-            table = fit_view_table(material, taps=self.taps)
+            table = fit_env_table(material, taps=self.taps, method=self.method)
             hit = (material, table, [self._texture(t) for t in table.textures()])
             if len(self._tables) > 16:
                 self._tables.clear()
@@ -80,24 +80,26 @@ class EnvBinder:
 
     # -- bind group 2 --
     def variant(self, material) -> tuple:
-        """``(kind, taps, diffuse, planar)`` of the shader variant for *material*."""
+        """``(kind, taps, diffuse, planar, method)`` of the shader variant for *material*."""
         kind = env_kind(material)
         if kind != "factored":
-            return (kind, 1, "sh", False)
+            return (kind, 1, "sh", False, "lobe")
         table = self.table(material)[0]
-        return (kind, table.taps, self.diffuse, table.planar)
+        if table.method == "fis":
+            return (kind, 1, "sh", False, "fis")
+        return (kind, table.taps, self.diffuse, table.planar, "lobe")
 
     def layout(self, variant: tuple):
         """The bind group layout of a shader variant (cached)."""
         hit = self._layouts.get(variant)
         if hit is None:
-            kind, taps, _, planar = variant
+            kind, taps, _, planar, method = variant
             S = self.wgpu.ShaderStage.FRAGMENT
             entries = [{"binding": 0, "visibility": S, "sampler": {"type": "filtering"}},
                        {"binding": 1, "visibility": S,
                         "texture": {"sample_type": "float", "view_dimension": "3d"}},
                        {"binding": 2, "visibility": S, "buffer": {"type": "uniform"}}]
-            n_tex = {"lambert": 0, "ggx": 1, "factored": table_textures(taps, planar)}[kind]
+            n_tex = {"lambert": 0, "ggx": 1, "factored": table_textures(taps, planar, method)}[kind]
             if n_tex:
                 entries.append({"binding": 3, "visibility": S, "sampler": {"type": "filtering"}})
             entries += [{"binding": 4 + k, "visibility": S, "texture": {"sample_type": "float", "view_dimension": "2d"}}
@@ -135,7 +137,8 @@ class EnvBinder:
         kind = env_kind(material)
         out = dict(lighting.nbytes)
         if kind == "factored":
-            out["view_table"] = self.table(material)[0].nbytes
+            table = self.table(material)[0]
+            out["fis_taps" if table.method == "fis" else "view_table"] = table.nbytes
         elif kind == "ggx":
             h = lighting.stack.shape[1]
             out["stack"] = GGX_LAYERS * h * 2 * h * 8

@@ -16,7 +16,7 @@ from ...errors import InputError, unknown_choice
 from .lobes import (_CHUNK, ANISOTROPY_THRESHOLD, DEFAULT_QUADRATURE, DEFAULT_RES, FLOOR_QUANTILE, FRACTIONS,
                     PLANAR_TOLERANCE, TAP_OFFSETS, ViewTable, _unit, hemisphere_quadrature, plane_of_incidence,
                     view_directions)
-from .prefilter import EXPONENTS
+from .prefilter import LOBE_EXPONENTS as EXPONENTS
 
 #: the tap spreads tried, in units of the moment-matched sqrt(λ1 - λ2) (the least-squares
 #: choice per view direction: the layers' own width and the horizon make the moment match

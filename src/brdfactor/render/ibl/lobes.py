@@ -79,6 +79,8 @@ class ViewTable:
     eccentricity: float = 0.0
     planar: bool = False
     tilt: np.ndarray = None
+    #: how :mod:`.shading` gathers with this table (:data:`~.tables.METHODS`)
+    method = "lobe"
 
     @property
     def res(self) -> int:

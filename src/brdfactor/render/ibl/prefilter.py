@@ -24,10 +24,17 @@ import numpy as np
 from ...errors import InputError
 from ..envmaps import EnvMap, direction_to_uv, get_envmap, uv_to_direction
 
-#: the clamped-cosine exponents of the layers of :func:`phong_stack` (layer k: 2^k)
-EXPONENTS = 2.0 ** np.arange(11)
-#: rows of the prefiltered maps (columns: twice as many); 1.4° texels, the sharpest
-#: layer (n = 1024, σ ≈ 1.8°) spans about 1.3 texels
+#: the clamped-cosine exponents of the layers of :func:`phong_stack` (layer k: 2^k, up to
+#: n = 16384, σ ≈ 0.45°: the sharp taps of :mod:`.fis` need layers sharper than the 128-row
+#: texels, which bilinear lookups then resolve)
+EXPONENTS = 2.0 ** np.arange(15)
+#: the layers a lobe table fits (:mod:`.lobefit`, up to n = 1024): its one lobe per view loses more
+#: in the tails than it gains in the core from a sharper layer (measured on the aluminium fit:
+#: 26.9 dB with these, 24.7 / 23.9 dB with layers up to 2^12 / 2^14)
+LOBE_EXPONENTS = EXPONENTS[:11]
+#: rows of the prefiltered maps (columns: twice as many); 1.4° texels: the lobe tables'
+#: sharpest layer (n = 1024, σ ≈ 1.8°) spans about 1.3 texels, the sharper ones of the FIS
+#: taps less than one (bilinear between texel centres)
 DEFAULT_HEIGHT = 128
 #: output rows convolved at once (bounds the temporary (rows, H, W) kernel arrays)
 _ROWS = 16

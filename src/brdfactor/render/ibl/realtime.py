@@ -72,6 +72,7 @@ from ...factor.model import FactoredBRDF
 from ..envmaps import get_envmap, rotation_y
 from ..reference import shade_points
 from . import sh
+from .fis import fis_gather
 from .lights import as_lights, extract_key_lights
 from .lobes import TAP_OFFSETS
 from .montecarlo import shading_points
@@ -169,12 +170,16 @@ def gather(lighting: EnvLighting, table, frames, wo: np.ndarray, diffuse: str = 
 def shade_environment(gbuffer, camera, material, lighting: EnvLighting, table, *, lights=(),
                       diffuse: str = "sh", quantize=None) -> np.ndarray:
     """Radiance ``(H, W, 3)`` of a G-buffer under *lighting* (and extra *lights*): the CPU
-    twin of the GPU's environment pass. Key and extra lights are shaded with the exact
-    BRDF (``quantize``: the texture format, as the GPU reads a factored material)."""
+    twin of the GPU's environment pass, *table* a lobe table (:mod:`.lobes`) or FIS taps
+    (:mod:`.fis`). Key and extra lights are shaded with the exact BRDF (``quantize``: the
+    texture format, as the GPU reads a factored material)."""
     idx, frames, wo = shading_points(gbuffer, camera)
     mask = np.asarray(gbuffer.mask, dtype=bool)
     out = np.zeros((mask.size, 3))
-    out[idx] = gather(lighting, table, frames, wo, diffuse)
+    if table.method == "fis":
+        out[idx] = fis_gather(lighting, table, frames, wo, material, quantize=quantize)
+    else:
+        out[idx] = gather(lighting, table, frames, wo, diffuse)
     every = list(lighting.lights()) + list(lights)
     if every and idx.size:
         p = np.asarray(gbuffer.position, dtype=np.float64).reshape(-1, 3)[idx]

@@ -106,9 +106,39 @@ fn env_radiance(s: Surface, v: vec3<f32>, vw: vec3<f32>, fv: BrdfView) -> vec3<f
 """
 
 
-def table_textures(taps: int, planar: bool = False) -> int:
-    """How many lobe-table textures a factored variant reads."""
+def table_textures(taps: int, planar: bool = False, method: str = "lobe") -> int:
+    """How many table textures a factored variant reads (the FIS taps: one)."""
+    if method == "fis":
+        return 1
     return 2 if planar else (4 if taps > 1 else 3)
+
+
+FIS = """\
+@group(2) @binding(4) var env_tab0: texture_2d<f32>;
+
+// Filtered importance sampling (brdfactor.render.ibl.fis): kd E(n) + sum_j (f(l_j, v) - kd)
+// cos(l_j) omega_j P_level(omega_j)(l_j), the taps (h_j, log2 omega_h) one texel each.
+fn env_radiance(s: Surface, v: vec3<f32>, vw: vec3<f32>, fv_lights: BrdfView) -> vec3<f32> {
+    let fv = brdf_view(v);
+    let kd = brdf_material.kd.rgb;
+    let taps = textureDimensions(env_tab0).x;
+    var spec = vec3<f32>(0.0);
+    for (var j = 0u; j < taps; j = j + 1u) {
+        let tap = textureLoad(env_tab0, vec2<u32>(j, 0u), 0);
+        let h = normalize(tap.xyz);
+        let oh = dot(v, h);
+        let l = 2.0 * oh * h - v;
+        if (oh > 0.0 && l.z > 0.0) {
+            let omega = 4.0 * oh * exp2(tap.w);
+            let level = log2(max(6.28318530718 / omega - 1.0, 1.0));
+            let lw = l.x * s.t + l.y * s.b + l.z * s.n;
+            let f = max(brdf_light(l, v, fv) - kd, vec3<f32>(0.0));
+            spec = spec + f * (l.z * omega) * env_layer(lw, level);
+        }
+    }
+    return kd * env_sh(s.n) + spec;
+}
+"""
 
 
 def _factored(taps: int, diffuse: str, planar: bool = False) -> str:
@@ -158,15 +188,19 @@ def env_kind(material) -> str:
                      f"not a {type(material).__name__} (fit it: brdfactor fit SOURCE)")
 
 
-def env_wgsl(kind: str | None, taps: int = 1, diffuse: str = "layer", planar: bool = False) -> str:
+def env_wgsl(kind: str | None, taps: int = 1, diffuse: str = "layer", planar: bool = False,
+             method: str = "lobe") -> str:
     """The WGSL pasted at ``{{ENV}}``: the stub for ``kind=None``, else the bindings,
-    helpers and ``env_radiance`` of *kind* (a factored *planar* table: two textures)."""
+    helpers and ``env_radiance`` of *kind* (a factored *planar* table: two textures;
+    *method* ``"fis"``: the filtered importance sampling taps of :mod:`.fis`)."""
     if kind is None:
         return NO_ENV
     if kind == "lambert":
         return COMMON + "\n" + LAMBERT
     if kind == "ggx":
         return COMMON + "\n" + TABLE_BINDINGS + GGX
+    if method == "fis":
+        return COMMON + "\n" + TABLE_BINDINGS + FIS
     if diffuse not in ("layer", "sh") or taps not in TAP_OFFSETS:
         raise InputError(f"factored environment shading needs taps in {sorted(TAP_OFFSETS)} and diffuse "
                          f"'layer' or 'sh', got {taps!r}, {diffuse!r}")
