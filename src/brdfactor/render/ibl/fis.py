@@ -49,8 +49,9 @@ FIS_TAPS = 32
 
 @dataclass
 class FISTable:
-    """The taps of :func:`fit_fis_table` (module docstring): unit half vectors ``h (N, 3)`` and
-    ``log2_omega (N,)``, :math:`\\log_2 (1 / (N p_h(h_j)))`, as the GPU reads them (float16)."""
+    """The taps of :func:`fit_fis_table` (module docstring): unit half vectors ``h (M, 3)`` and
+    ``log2_omega (M,)``, :math:`\\log_2 (1 / (N p_h(h_j)))`, as the GPU reads them (float16);
+    *M* ≤ *N*: a failed sample of the pattern is no tap (it would add 0)."""
 
     h: np.ndarray
     log2_omega: np.ndarray
@@ -110,9 +111,10 @@ def fit_fis_table(material, taps: int = FIS_TAPS) -> FISTable:
         if m.any():
             h[m] = density.sample(np.stack([u0[m], u[m, 1]], axis=1))[0]
     p_h = sum(s * d.pdf(h) for s, d in zip(shares, sampler.densities))
-    if not np.all(p_h > 0):
-        raise InputError("a tap of the half-vector density has density 0 (an empty texture?)")
-    return FISTable(h=h / np.linalg.norm(h, axis=1, keepdims=True), log2_omega=-np.log2(taps * p_h))
+    ok = (p_h > 0) & (h[:, 2] > 0)   # a failed sample (outside the map, below the horizon) counts 0
+    if not ok.any():
+        raise InputError("every tap of the half-vector density failed (an empty texture?)")
+    return FISTable(h=h[ok] / np.linalg.norm(h[ok], axis=1, keepdims=True), log2_omega=-np.log2(taps * p_h[ok]))
 
 
 def fis_gather(lighting, table: FISTable, frames, wo: np.ndarray, material, *, quantize=None) -> np.ndarray:

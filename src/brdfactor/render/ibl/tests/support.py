@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from brdfactor.factor.maps.base import HemisphereMap
+from brdfactor.factor.model import FactoredBRDF
 from brdfactor.render.reference import raytrace_sphere_gbuffer
 from brdfactor.render.scene import Camera
 from brdfactor.testing import unavailable
@@ -117,3 +118,12 @@ def chi2_test(sample, pdf, *, n: int = 400_000, res: int = CHI2_RES, ires: int =
     level = 1.0 - (1.0 - TOL_IBL["chi2_significance"]) ** (1.0 / test_count)
     msgs.append(f"chi2 {chi2:.1f}, dof {dof}, pooled {pooled_in} -> {pooled_out}, p {p_value:.4g}")
     return (not fail) and p_value >= level and np.isfinite(p_value), p_value, "; ".join(msgs)
+
+
+def heavy_tailed_model():
+    """p(θ)·q(θh)·p(θ), q ∝ (1 + (θh/0.005)²)⁻² on a √θh map: a 0.3° core with tails out to
+    tens of degrees, as the 1-D fits of metals have; sharper than any lobe-table layer."""
+    s = (np.arange(128) + 0.5) / 128
+    q = (1.0 / (1.0 + (0.5 * np.pi * s * s / 0.005) ** 2) ** 2 + 1e-4)[None, :, None].repeat(3, 2)
+    return FactoredBRDF([np.ones((1, 16, 3)), q], [0.9, 0.8, 0.7], "pqp", ["polar", "polar_sqrt"],
+                        interpolation="log")

@@ -6,20 +6,26 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from brdfactor.errors import InputError, UnknownChoiceError
+from brdfactor.factor.layout import Layout
 from brdfactor.factor.model import FactoredBRDF
 from brdfactor.render.envmaps import EnvMap, get_envmap, rotation_y
 from brdfactor.render.envmaps.builtin import SUN_DIRECTION
 from brdfactor.render.ibl import integrate_until, sh
 from brdfactor.render.ibl.compare import image_figures
+from brdfactor.render.ibl.fis import FIS_TAPS, FISTable, fis_gather, fit_fis_table
 from brdfactor.render.ibl.lights import extract_key_lights, median_cut
 from brdfactor.render.ibl.lobefit import fit_view_table
 from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
 from brdfactor.render.ibl.montecarlo import shading_points
 from brdfactor.render.ibl.prefilter import convolve, phong_kernel, resample
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
+from brdfactor.render.ibl.tables import FIS_MARGIN, fit_env_table
 from brdfactor.render.reference import raytrace_sphere_gbuffer
 from brdfactor.render.scene import Camera, GBuffer
 from brdfactor.testing import TOL
+
+from .support import heavy_tailed_model
 
 
 
@@ -124,6 +130,56 @@ def test_the_albedo_of_a_sharp_lobe_is_resolved():
         grid = (model.eval(wi, np.broadcast_to(wo[k], wi.shape), check=False) * wi[:, 2:3]).sum(0) * d_omega
         worst_grid = max(worst_grid, float(np.max(np.abs(grid / ref - 1))))
     assert worst_grid > 10 * TOL["env_albedo"]
+
+
+def test_fis_taps_integrate_the_directional_albedo():
+    """Under a white environment the FIS estimate is the taps' quadrature of ∫ f cos dωi: with
+    the model's own h density it converges to the albedo (1024 taps), and the default 32 taps
+    are within a few percent at every view."""
+    model = heavy_tailed_model()
+    white = prepare_environment("white?height=64", height=32)
+    wo = view_directions(8)[0][::5]
+    frames = tuple(np.tile(e, (len(wo), 1)) for e in np.eye(3))
+    ref = np.array([_half_vector_albedo(model, w) for w in wo])
+    for taps, tol in ((1024, TOL["env_fis_albedo"]), (FIS_TAPS, TOL["env_fis_albedo_default"])):
+        got = fis_gather(white, fit_fis_table(model, taps), frames, wo, model)
+        print(f"{taps} taps: worst relative error {np.max(np.abs(got / ref - 1)):.4f}")
+        np.testing.assert_allclose(got, ref, rtol=tol)
+
+
+def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic):
+    """FIS for the heavy-tailed sharp lobe, the lobe table for a broad one; the probe errors
+    that decided are kept; the explicit methods are obeyed; no h factor, no FIS."""
+    sharp = fit_env_table(heavy_tailed_model())
+    assert isinstance(sharp, FISTable) and sharp.probe["fis"] < FIS_MARGIN * sharp.probe["lobe"]
+    broad = fit_env_table(isotropic)
+    assert broad.method == "lobe" and broad.probe["lobe"] <= broad.probe["fis"] / FIS_MARGIN
+    assert fit_env_table(heavy_tailed_model(), method="lobe").method == "lobe"
+    assert fit_env_table(isotropic, method="fis").method == "fis"
+    no_h = FactoredBRDF([np.ones((8, 8, 3))], 0.2, Layout("pp", (("wi", 0), ("wo", 0)), ("p",)))
+    assert fit_env_table(no_h).method == "lobe"
+    with pytest.raises(InputError, match="half-vector"):
+        fit_env_table(no_h, method="fis")
+    with pytest.raises(UnknownChoiceError, match="auto, fis, lobe"):
+        fit_env_table(isotropic, method="sampled")
+
+
+@pytest.mark.slow
+def test_fis_holds_a_heavy_tailed_lobe_that_the_lobe_table_cannot():
+    """Against Monte Carlo of the same model under sky: the lobe table blurs the 0.3° core
+    and loses the tails; FIS meets the real-time target, well ahead of it."""
+    model = heavy_tailed_model()
+    cam = Camera(width=32, height=32)
+    gb = raytrace_sphere_gbuffer(cam)
+    ref = integrate_until(gb, cam, "sky", model, target=0.02, max_spp=4096)
+    sky = prepare_environment("sky")
+    got = {}
+    for method in ("lobe", "fis"):
+        img = shade_environment(gb, cam, model, sky, fit_env_table(model, method=method))
+        got[method] = image_figures(ref.radiance, img, gb.mask, stderr=ref.stderr)["psnr"]
+    print(f"real-time vs Monte Carlo: {got}")
+    assert got["fis"] >= TOL["env_realtime_mc_psnr"]
+    assert got["fis"] >= got["lobe"] + TOL["env_fis_gain_db"]
 
 
 def test_white_furnace_on_the_cpu_twin(isotropic):

@@ -18,6 +18,7 @@ from brdfactor.render.scene import Light, auto_exposure, tonemap
 from brdfactor.testing import TOL
 
 from ...tests.scenes import camera, gpu_or_skip, uv_sphere
+from .support import heavy_tailed_model
 
 pytestmark = pytest.mark.gpu
 
@@ -77,6 +78,22 @@ def test_gpu_matches_its_cpu_twin(renderer, sky, which, taps, diffuse, request):
     got = _display_psnr(cpu, res.hdr, gb.mask)
     print(f"{which} taps {taps} {diffuse}: GPU vs CPU {got:.1f} dB")
     assert got >= TOL["gpu_cpu_psnr"]
+
+
+def test_fis_on_the_gpu_matches_its_cpu_twin(renderer, sky):
+    """A lobe sharper than the lobe table holds gets the FIS taps by default; the GPU's 32 taps
+    (BRDF evaluations and layer lookups) agree with the CPU twin's."""
+    model = heavy_tailed_model()
+    mesh, cam = uv_sphere(), camera(96)
+    res = renderer.render(mesh, model, cam, [], env=sky)
+    table = renderer.env_binder().table(model)[0]
+    assert table.method == "fis"
+    gb = renderer.gbuffer(mesh, cam)
+    cpu = shade_environment(gb, cam, model, sky, table, quantize=model.storage_8bit)
+    got = _display_psnr(cpu, res.hdr, gb.mask)
+    print(f"FIS: GPU vs CPU {got:.1f} dB")
+    assert got >= TOL["gpu_cpu_psnr"]
+    assert renderer.env_binder().nbytes(model, sky)["fis_taps"] == 8 * table.taps
 
 
 def _turned(mesh: Mesh, degrees: float) -> Mesh:
