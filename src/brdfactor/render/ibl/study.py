@@ -321,7 +321,8 @@ def study_case(renderer, fac, exact, mesh, env: str, *, size: int = 96, guides=N
         case["targets"] = targets(case)
         return case
     case.update({"realtime_seconds_first_frame": t_rt,
-                 "table": {"taps": table.taps, "planar": table.planar, "eccentricity": table.eccentricity},
+                 "table": {"method": table.method, "taps": table.taps, "planar": table.planar,
+                           "eccentricity": getattr(table, "eccentricity", None), "probe": getattr(table, "probe", None)},
                  "realtime_vs_mc": figures(mc_fac.radiance, rt, m, stderr=mc_fac.stderr),
                  "gpu_vs_cpu": image_figures(twin, rt, m)})
     if variants:
@@ -440,7 +441,8 @@ def _rt_cells(case: dict) -> list:
     rt = case.get("realtime_vs_mc")
     if rt is None:
         return ["not rendered", "–", _yes(None, "shader")]
-    return [f"{rt['psnr']:.1f} ({rt['psnr_noise_ceiling']:.1f})", f"{rt['flip']:.3f}",
+    method = (case.get("table") or {}).get("method", "lobe")
+    return [f"{rt['psnr']:.1f} ({rt['psnr_noise_ceiling']:.1f}) {method}", f"{rt['flip']:.3f}",
             _yes(case["targets"]["realtime_ge_35db"])]
 
 
@@ -452,7 +454,7 @@ def _env_cells(case: dict) -> list:
 
 
 #: the columns of :func:`case_table`
-SUMMARY_COLUMNS = ("material", "mesh", "environment", "RT vs MC dB (ceiling)", "RT ꟻLIP", "RT ≥ 35 dB?",
+SUMMARY_COLUMNS = ("material", "mesh", "environment", "RT vs MC dB (ceiling) method", "RT ꟻLIP", "RT ≥ 35 dB?",
                    "fac vs exact env dB (noise-corr.; ceiling)", "fac vs exact points dB", "gap dB",
                    "within 1 dB?", "MC noise fac / exact (spp)", "exact sampler")
 
