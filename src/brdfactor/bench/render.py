@@ -155,6 +155,8 @@ def _env_modes(r, fac, env: str, variants: bool) -> dict:
             for diffuse in ("layer", "sh"):
                 rv = Renderer(texture_format=r.texture_format, device=r.device, env_taps=taps, env_diffuse=diffuse)
                 modes[f"env_factored_taps{taps}_{diffuse}"] = (rv, fac, [], lighting)
+        fis = Renderer(texture_format=r.texture_format, device=r.device, env_method="fis")
+        modes["env_factored_fis"] = (fis, fac, [], lighting)
         modes["env_factored_lights64"] = (r, fac, median_cut(env, 64), None)
     return modes
 

@@ -39,7 +39,7 @@ from ..factor.config import FitConfig, cli_options
 from ..factor.io import save
 from ..plot.factors import plot_factor_maps, save_texture_pngs
 from ..render import gpu
-from ..render.ibl.lobefit import fit_view_table
+from ..render.ibl.tables import fit_env_table
 from ..render.ibl.realtime import prepare_environment, shade_environment
 from ..render.images import heatmap, write_png
 from ..render.meshes import get_mesh
@@ -238,7 +238,7 @@ def _render_env(renderer, mesh, fac, camera, gb, path: Path) -> dict:
         res = renderer.render(mesh, fac, camera, [], env=DEMO_ENV)
         hdr, mask, where = res.hdr, res.mask, "GPU"
     else:
-        hdr = shade_environment(gb, camera, fac, prepare_environment(DEMO_ENV), fit_view_table(fac),
+        hdr = shade_environment(gb, camera, fac, prepare_environment(DEMO_ENV), fit_env_table(fac),
                                 quantize=fac.storage_8bit)
         mask, where = gb.mask, "CPU twin"
     e = auto_exposure(hdr, mask)

@@ -35,8 +35,9 @@ from ..registry import open_source
 from ..render import gpu
 from ..render.envmaps import get_envmap, write_linear_image
 from ..render.ibl.compare import DEFAULT_MAX_SPP, DEFAULT_NOISE, monte_carlo_image
-from ..render.ibl.lobefit import fit_view_table
 from ..render.ibl.realtime import prepare_environment, shade_environment
+from ..render.ibl.tables import METHODS as ENV_METHODS
+from ..render.ibl.tables import fit_env_table
 from ..render.images import heatmap, write_hdr, write_png
 from ..render.meshes import BUILTIN, get_mesh
 from ..render.metrics import compare, flip
@@ -133,6 +134,10 @@ def register(sub):
                    help="turn the environment about the up axis (+y) by DEG degrees")
     p.add_argument("--env-intensity", type=float, default=None, metavar="X",
                    help="scale the environment's radiance by X (>= 0)")
+    p.add_argument("--env-method", default="auto", metavar="|".join(ENV_METHODS),
+                   help="a factored BRDF's real-time environment table: the per-view lobe table, filtered "
+                        "importance sampling with its own h densities (fis), or whichever errs less on a "
+                        "probe (auto, the default)")
     p.add_argument("--mc-noise", type=float, default=DEFAULT_NOISE, metavar="X",
                    help=f"Monte Carlo references under --env: relative pixel noise to reach (default {DEFAULT_NOISE})")
     p.add_argument("--mc-max-spp", type=int, default=DEFAULT_MAX_SPP, metavar="N",
@@ -244,7 +249,7 @@ def _renderer(args):
     if args.cpu:
         return None
     try:
-        return Renderer(texture_format=args.texture_format) if gpu.available() else None
+        return Renderer(texture_format=args.texture_format, env_method=args.env_method) if gpu.available() else None
     except ImportError:
         return None
 
@@ -341,6 +346,8 @@ def _job(args) -> _Job:
 
 def _environment(args):
     """The EnvMap of ``--env`` (rotated and scaled), or None; checks the Monte Carlo options."""
+    if args.env_method not in ENV_METHODS:
+        raise SpecError(f"--env-method {args.env_method!r}: valid choices: {', '.join(ENV_METHODS)}")
     if args.env is None:
         if args.env_rotate is not None or args.env_intensity is not None:
             raise SpecError("--env-rotate and --env-intensity need --env")
@@ -370,7 +377,8 @@ def _render_env(args, job: _Job) -> _Image:
     gb, how = _gbuffer(args, job.renderer, job.mesh, job.camera)
     if isinstance(job.source, FactoredBRDF):
         hdr = shade_environment(gb, job.camera, job.source, prepare_environment(job.env),
-                                fit_view_table(job.source), lights=job.lights, quantize=job.texture_format)
+                                fit_env_table(job.source, method=args.env_method), lights=job.lights,
+                                quantize=job.texture_format)
         how = f"CPU twin of the real-time shading under {name}, on the {how}"
     else:
         hdr, mc = monte_carlo_image(gb, job.camera, job.env, job.source, lights=job.lights, noise=args.mc_noise,

@@ -51,6 +51,7 @@ def test_render_env_compare_exact_by_monte_carlo(tmp_path, lambert_bfac, capsys)
     (["--env", "sky", "--mc-noise", "2"], "--mc-noise"),
     (["--env", "sky", "--env-intensity", "-1"], "intensity"),
     (["-o", "{tmp}/x.jpg"], ".png or .exr"),
+    (["--env", "sky", "--env-method", "sampled"], "--env-method"),
 ])
 def test_render_env_errors(tmp_path, lambert_bfac, capsys, argv, words):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
@@ -59,6 +60,21 @@ def test_render_env_errors(tmp_path, lambert_bfac, capsys, argv, words):
         base += ["-o", str(tmp_path / "x.png")]
     assert main(base + argv) == 2
     assert words in capsys.readouterr().err
+
+
+def test_render_env_method_fis_on_the_cpu_twin(tmp_path, lambert_bfac, capsys):
+    """``--env-method fis``: the FIS taps of the model's h factor; under a white environment a
+    Lambertian's 32 fixed taps estimate its albedo within 15 % (12 % at grazing pixels: a
+    broad lobe is the lobe table's, which gives it exactly)."""
+    out = {}
+    for method in ("fis", "lobe"):
+        path = tmp_path / f"{method}.pfm"
+        argv = ["render", str(lambert_bfac), "--cpu", "--size", "24x24", "--env", "white", "--env-method", method]
+        assert main(argv + ["-o", str(path)]) == 0
+        out[method] = read_linear_image(path)
+    lit = out["lobe"].sum(axis=2) > 0
+    np.testing.assert_allclose(out["lobe"][lit], np.broadcast_to([0.8, 0.6, 0.4], out["lobe"][lit].shape), rtol=2e-3)
+    np.testing.assert_allclose(out["fis"][lit], out["lobe"][lit], rtol=0.15)
 
 
 def test_view_switches_and_turns_environments():
