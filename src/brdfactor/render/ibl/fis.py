@@ -43,7 +43,8 @@ from . import sh
 from .factored import FactoredSampler
 from .prefilter import lookup_layers
 
-#: taps per pixel (measured on the aluminium auto fit: 16 taps 34.7 dB, 32 taps 35.9, 64 taps 36.0)
+#: the default number of taps (the fewest :mod:`.tables` tries; against the exact lobe on the
+#: residual of royal_esplanade, aluminium auto fit: 16 taps 34.7 dB, 32 taps 35.9, 64 taps 36.0)
 FIS_TAPS = 32
 
 

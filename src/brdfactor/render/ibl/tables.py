@@ -7,18 +7,24 @@ r"""The real-time table of a factored material under an environment: a lobe tabl
     lobe about one axis; 2–4 textures, one layer lookup a pixel);
 ``"fis"``
     filtered importance sampling with the model's own half-vector densities (:mod:`.fis`;
-    one small texture, :data:`~.fis.FIS_TAPS` BRDF evaluations and layer lookups a pixel);
+    one small texture, N BRDF evaluations and layer lookups a pixel; N the probe's choice
+    among :data:`FIS_TAP_CHOICES`, as for ``"auto"``);
 ``"auto"`` (the default)
-    whichever of the two errs less on a *probe*: :data:`PROBE_CONFIGS` view directions and
-    random shading frames under :func:`probe_environment`, against the exact lighting
-    integral of the model there (:func:`probe_error`). FIS must beat the lobe table by
-    :data:`FIS_MARGIN` (it costs a pixel 32 BRDF evaluations); a model without an h factor
-    has no FIS. Measured against Monte Carlo of the same models (sphere, 4 environments):
-    FIS gains 6–8 dB on the `fit --auto` model of Neural-BRDF aluminium (0.3° core, tails to
-    30°; probe error 0.12 against 0.44) and 1–5 dB on that of RGL malachite under three of the
-    four maps (−1 dB under the fourth; probe 0.20 against 0.30), and loses 3–11 dB on the
-    phenolic's (three products with broad, coloured lobes that 32 fixed taps sample coarsely;
-    probe 0.32 against 0.12) and up to 13 dB on the 2-D pqp fits, which all keep the lobe table.
+    the cheapest of the lobe table and FIS with 32, 64 or 128 taps whose score on a *probe*
+    is within :data:`PROBE_TOLERANCE_DB` of the best's (:func:`probe_scores`): the PSNR,
+    tone-mapped, of the real-time estimate against the exact lighting integral at
+    :data:`PROBE_CONFIGS` view directions in random shading frames under
+    :func:`probe_environment`. A model without an h factor has no FIS.
+
+FIS with N taps is a consistent estimator of the lighting integral: it converges to the Monte
+Carlo answer as N grows, at N BRDF evaluations a pixel; the lobe table costs one layer lookup
+but holds one lobe per view. Measured against Monte Carlo of the same models (sphere, 48 px,
+sky and three shared maps; ``benchmarks/ibl-study-summary.md``): the lobe table scores
+28.4–36.5 dB on the `fit --auto` model of Neural-BRDF aluminium (a 0.3° core with tails to
+30°), FIS 36.6–43.9 with 32 taps, 38.0–47.8 with 64; on the RGL malachite's 30.5–38.1
+against 34.6–40.5 and 36.7–42.0; on the phenolic's (three products with broad, coloured
+lobes) 34.5–45.3 against 29.8–37.6, 34.8–43.3 and, with 128 taps, 42.8–46.5. The 2-D pqp
+fits and the satin score best, or within 2 dB of best, with the lobe table.
 
 The probe is a map of random discs, 1°–25° in radius and of equal power (a power spectrum
 falling like natural scenes': every scale counts), on a dim sky; it has no key lights, which
@@ -31,7 +37,7 @@ import numpy as np
 
 from ...errors import unknown_choice
 from ..envmaps import EnvMap
-from .fis import FIS_TAPS, fis_gather, fit_fis_table
+from .fis import fis_gather, fit_fis_table
 from .halfvector import half_vector_densities
 from .lobefit import fit_view_table, lobe_samples, view_quadrature
 from .lobes import view_directions
@@ -39,9 +45,10 @@ from .prefilter import lookup
 from .realtime import gather, prepare_environment
 
 METHODS = ("auto", "lobe", "fis")
-#: ``"auto"`` takes FIS when its probe error is below this fraction of the lobe table's (the
-#: 2-D pqp fit of malachite, FIS and lobe table within ±0.6 dB against Monte Carlo, is at 0.80)
-FIS_MARGIN = 0.75
+#: the tap counts FIS is tried with, cheapest first
+FIS_TAP_CHOICES = (32, 64, 128)
+#: ``"auto"`` takes the cheapest candidate within this of the best probe score (dB)
+PROBE_TOLERANCE_DB = 2.0
 #: view directions of the probe (the texel centres of an 8 x 8 view map), each in a random frame
 PROBE_CONFIGS = 64
 #: discs of the probe environment, their radii (degrees), its rows, and the seed
@@ -70,10 +77,12 @@ def _frames(n: int, rng) -> tuple:
     return t, np.cross(nrm, t), nrm
 
 
-def probe_error(material, tables: dict, lighting=None, *, quantize=None) -> dict:
-    """Relative RMS error of each table of *tables* (name -> table) against the exact
-    integral of *material* on the probe (module docstring); *lighting* the prepared probe."""
-    lighting = lighting or prepare_environment(probe_environment(), key_lights=False)
+def probe_scores(material, tables: dict, lighting=None, *, quantize=None) -> dict:
+    """The probe score (dB) of each table of *tables* (name -> table): the PSNR of the
+    residual environment's part, Reinhard tone-mapped at the exposure 1 / mean of the exact
+    integral (module docstring); *lighting*: the prepared probe (its key lights removed,
+    which both methods shade alike)."""
+    lighting = lighting or prepare_environment(probe_environment())
     wo = view_directions(int(np.sqrt(PROBE_CONFIGS)))[0]
     frames = _frames(wo.shape[0], np.random.default_rng(PROBE_SEED))
     wi, w = view_quadrature(wo, 64)
@@ -82,30 +91,40 @@ def probe_error(material, tables: dict, lighting=None, *, quantize=None) -> dict
     world = wi[..., :1] * t[:, None] + wi[..., 1:2] * b[:, None] + wi[..., 2:3] * n[:, None]
     env = lookup(lighting.pixels, lighting.to_map(world.reshape(-1, 3))).reshape(world.shape)
     ref = np.einsum("mnc,mnc->mc", g, env)
+    k = 1.0 / max(float(ref.mean()), 1e-300)
     out = {}
     for name, table in tables.items():
         if table.method == "fis":
             est = fis_gather(lighting, table, frames, wo, material, quantize=quantize)
         else:
             est = gather(lighting, table, frames, wo, "sh")
-        out[name] = float(np.sqrt(np.mean((est - ref) ** 2) / np.mean(ref ** 2)))
+        mse = np.mean((k * est / (1 + k * est) - k * ref / (1 + k * ref)) ** 2)
+        out[name] = float(-10.0 * np.log10(max(mse, 1e-30)))
     return out
 
 
-def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int = FIS_TAPS, quantize=None):
+def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | None = None, quantize=None):
     """The table of *material* for real-time environment lighting by *method*
     (:data:`METHODS`): a :class:`~.lobes.ViewTable` (``taps``: 1, 4 or ``"auto"``) or a
-    :class:`~.fis.FISTable` of ``fis_taps`` taps; ``"auto"`` records the probe errors of
-    both in the returned table's ``probe`` attribute."""
+    :class:`~.fis.FISTable` (``fis_taps`` taps; default: the probe's choice among
+    :data:`FIS_TAP_CHOICES`). The returned table's ``probe`` attribute holds the scores
+    of the candidates, when a probe chose."""
     if method not in METHODS:
         raise unknown_choice("environment lighting method", method, METHODS)
-    if method == "fis":
+    if method == "fis" and fis_taps is not None:
         return fit_fis_table(material, fis_taps)
-    table = fit_view_table(material, taps=taps)
+    candidates = {}
+    if method in ("auto", "lobe"):
+        candidates["lobe"] = fit_view_table(material, taps=taps)
     if method == "lobe" or not half_vector_densities(material):
-        return table
-    fis = fit_fis_table(material, fis_taps)
-    errors = probe_error(material, {"lobe": table, "fis": fis}, quantize=quantize)
-    best = fis if errors["fis"] < FIS_MARGIN * errors["lobe"] else table
-    best.probe = errors
-    return best
+        if method == "fis":
+            return fit_fis_table(material)   # its error names the missing h factor
+        return candidates["lobe"]
+    taps_tried = (fis_taps,) if fis_taps is not None else FIS_TAP_CHOICES
+    candidates.update({f"fis{n}": fit_fis_table(material, n) for n in taps_tried})
+    scores = probe_scores(material, candidates, quantize=quantize)
+    best = max(scores.values())
+    name = next(k for k in candidates if scores[k] >= best - PROBE_TOLERANCE_DB)
+    chosen = candidates[name]
+    chosen.probe = scores
+    return chosen

@@ -20,7 +20,7 @@ from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
 from brdfactor.render.ibl.montecarlo import shading_points
 from brdfactor.render.ibl.prefilter import convolve, phong_kernel, resample
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
-from brdfactor.render.ibl.tables import FIS_MARGIN, fit_env_table
+from brdfactor.render.ibl.tables import PROBE_TOLERANCE_DB, fit_env_table
 from brdfactor.render.reference import raytrace_sphere_gbuffer
 from brdfactor.render.scene import Camera, GBuffer
 from brdfactor.testing import TOL
@@ -147,13 +147,15 @@ def test_fis_taps_integrate_the_directional_albedo():
         np.testing.assert_allclose(got, ref, rtol=tol)
 
 
-def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic):
-    """FIS for the heavy-tailed sharp lobe, the lobe table for a broad one; the probe errors
-    that decided are kept; the explicit methods are obeyed; no h factor, no FIS."""
+def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic, satin):
+    """FIS for the heavy-tailed sharp lobe, the lobe table for the satin's broad anisotropic
+    one; the probe scores that decided are kept; explicit methods are obeyed; no h factor, no FIS."""
     sharp = fit_env_table(heavy_tailed_model())
-    assert isinstance(sharp, FISTable) and sharp.probe["fis"] < FIS_MARGIN * sharp.probe["lobe"]
-    broad = fit_env_table(isotropic)
-    assert broad.method == "lobe" and broad.probe["lobe"] <= broad.probe["fis"] / FIS_MARGIN
+    best = max(sharp.probe.values())
+    assert isinstance(sharp, FISTable) and sharp.probe["lobe"] < best - PROBE_TOLERANCE_DB
+    assert sharp.probe[f"fis{sharp.taps}"] >= best - PROBE_TOLERANCE_DB
+    broad = fit_env_table(satin)
+    assert broad.method == "lobe" and broad.probe["lobe"] >= max(broad.probe.values()) - PROBE_TOLERANCE_DB
     assert fit_env_table(heavy_tailed_model(), method="lobe").method == "lobe"
     assert fit_env_table(isotropic, method="fis").method == "fis"
     no_h = FactoredBRDF([np.ones((8, 8, 3))], 0.2, Layout("pp", (("wi", 0), ("wo", 0)), ("p",)))

@@ -68,7 +68,8 @@ def test_gpu_matches_its_cpu_twin(renderer, sky, which, taps, diffuse, request):
     from brdfactor.render.renderer import Renderer
 
     model = request.getfixturevalue(which)
-    r = Renderer(hdr_format="rgba32float", device=renderer.device, env_taps=taps, env_diffuse=diffuse)
+    r = Renderer(hdr_format="rgba32float", device=renderer.device, env_taps=taps, env_diffuse=diffuse,
+                 env_method="lobe")
     mesh, cam = uv_sphere(), camera(96)
     res = r.render(mesh, model, cam, [], env=sky)
     gb = r.gbuffer(mesh, cam)
