@@ -10,7 +10,10 @@ the key lights (the environment's compact bright sources, :func:`~.lights.extrac
 shaded with the exact BRDF in the point-light loop, and the residual environment
 through the per-view lobe table of the material (:mod:`.lobes`: diffuse weight *a*,
 specular weight *s*, layer ℓ, axis :math:`\mathbf d`, taps) and the clamped-cosine
-prefiltered layers :math:`P_n` of the residual (:mod:`.prefilter`; :math:`P_1 = E/\pi`).
+prefiltered layers :math:`P_n` of the residual (:mod:`.prefilter`; :math:`P_1 = E/\pi`) —
+or, for a lobe that no one prefiltered lobe per view holds (a sharp core with long tails),
+by filtered importance sampling with the model's own half-vector densities (:mod:`.fis`):
+:mod:`.tables` chooses per material, by a probe.
 The GPU evaluates exactly this with the same float16 tables (:mod:`.shading` writes the
 WGSL); :func:`shade_environment` is the CPU twin.
 
@@ -43,12 +46,22 @@ cores, modes interleaved frame by frame; ``sky``'s sun is one key light in every
   on anything glossy, sharp or not (256 lights beat the default on the malachite fit, whose
   lobe shape the clamped-cosine layers match worst); 0.09 × ``fps_env_ggx`` at 64 lights.
 
+* **filtered importance sampling** (:mod:`.fis`, Křivánek & Colbert 2008; 32, 64 or 128 taps
+  through the model's own h densities, layers up to n = 2¹⁴): measured in session 10 with
+  the Monte Carlo references of the fixed sampler (sphere, 48 px, ``sky`` and the three
+  shared maps; ``benchmarks/ibl-study-summary.md``): on the `fit --auto` models the lobe
+  table scores 28.4–36.5 dB (aluminium), 30.5–38.1 (malachite), 34.5–45.3 (phenolic);
+  FIS 36.6–43.9 / 34.6–40.5 / 29.8–37.6 with 32 taps, 38.0–47.8 / 36.7–42.0 / 34.8–43.3
+  with 64, 42.8–46.5 (phenolic) with 128; the satin and the pqp32 fits are as good or
+  better with the lobe table. ``env_method="auto"`` (:mod:`.tables`) takes the cheapest of
+  the four within 2 dB of the best on a probe environment.
+
 The default is the cheapest variant that meets the error target (≥ 35 dB against Monte
 Carlo of the same model) everywhere; its speed is at the ``fps_env_factored ≥ 0.8
 fps_env_ggx`` target within the ±3 % run-to-run noise of this shared machine, not clear of
 it: the sun as an exact key light costs the factored BRDF its own point-light lookups,
 where GGX's is arithmetic. Tables on the GPU: prefiltered
-layers 2.8 MB (11 × 128 × 256 rgba16float; GGX's 2.0 MB, 8 layers, + 8 KB DFG table), lobe
+layers 3.9 MB (15 × 128 × 256 rgba16float, 2.8 MB before the four FIS layers; GGX's 2.0 MB, 8 layers, + 8 KB DFG table), lobe
 table 4–8 KB per material, SH 144 B, 32 B per key light.
 
 **Factored vs exact** (both Monte Carlo): satin 38.1–41.8 dB under the environments against

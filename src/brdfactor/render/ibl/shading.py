@@ -11,12 +11,14 @@ binding 1  the layers, ``texture_3d<f32>`` (rgba16float; x, y equirectangular, u
            layer): one trilinear lookup reads a fractional layer
 binding 2  ``EnvParams`` (:func:`env_uniform`): rotation, top layer, table shrink, SH rows
 binding 3  sampler of the material's tables (linear, clamp to edge)
-binding 4+ the lobe table of a factored material (:meth:`~.lobes.ViewTable.textures`), or
-           the DFG table of the split-sum GGX material
+binding 4+ the lobe table of a factored material (:meth:`~.lobes.ViewTable.textures`), its
+           FIS taps (:meth:`~.fis.FISTable.textures`: one ``N x 1`` row, read by
+           ``textureLoad``), or the DFG table of the split-sum GGX material
 =========  ==========================================================================
 
 Kinds (:func:`env_kind`): ``"factored"`` (the lobe table, :mod:`.realtime`; ``taps`` 1 or 4,
-``diffuse`` the n = 1 layer or SH), ``"ggx"`` (:mod:`.ggx`) and ``"lambert"`` (SH irradiance).
+``diffuse`` the n = 1 layer or SH; or, ``method="fis"``, the taps of :mod:`.fis`), ``"ggx"``
+(:mod:`.ggx`) and ``"lambert"`` (SH irradiance).
 """
 from __future__ import annotations
 
