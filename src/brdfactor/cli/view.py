@@ -48,6 +48,7 @@ from ..factor.model import FactoredBRDF
 from ..registry import open_source
 from ..render.envmaps import get_envmap
 from ..render.gpu import ensure_runtime_dir, get_device
+from ..render.ibl.tables import METHODS as ENV_METHODS
 from ..render.materials import TabulatedMaterial
 from ..render.materials import tabulate
 from ..render.meshes import BUILTIN, get_mesh
@@ -100,6 +101,9 @@ def register(sub):
                         "0 (default with --env): the environment alone")
     p.add_argument("--env", action="append", metavar="FILE|white|sky|studio",
                    help="light by an environment map (.hdr/.exr/.pfm) or a built-in; repeatable, 'e' switches")
+    p.add_argument("--env-method", default="auto", metavar="|".join(ENV_METHODS),
+                   help="a factored BRDF's environment table (as brdfactor render; 'lobe' is the fastest: "
+                        "FIS evaluates the BRDF up to 128 times a pixel)")
     p.add_argument("--frames", type=int, default=0, metavar="N",
                    help=f"draw N frames, then exit (0: run until closed; at most {MAX_FRAMES:,})")
     p.add_argument("-o", "--out", "--screenshot", dest="screenshot", metavar="OUT.png",
@@ -328,7 +332,7 @@ def run(args) -> int:
     state = initial_state(mesh, len(materials), w, h, exposure, args.tonemap)
     state.n_envs = len(envs)
     device = get_device()
-    renderer = Renderer(texture_format=args.texture_format, device=device)
+    renderer = Renderer(texture_format=args.texture_format, device=device, env_method=args.env_method)
     base = {}  # (material, environment) -> auto exposure, measured when first shown
     rc_glfw = require("rendercanvas.glfw", "the interactive viewer")
     canvas, context, fmt, can_read = _open_canvas(rc_glfw, device, w, h)
@@ -349,6 +353,8 @@ def _check(args) -> tuple:
         raise InputError(f"--frames must be within 0..{MAX_FRAMES:,}, got {args.frames}")
     if args.screenshot and not args.frames:
         raise InputError("-o/--screenshot needs --frames N (the frame to save)")
+    if args.env_method not in ENV_METHODS:
+        raise InputError(f"--env-method {args.env_method!r}: valid choices: {', '.join(ENV_METHODS)}")
     if args.screenshot:
         check_output(args.screenshot, "-o")
     if args.lights is not None and not (0 if args.env else 1) <= args.lights <= 64:
