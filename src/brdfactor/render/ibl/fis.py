@@ -97,7 +97,10 @@ def fit_fis_table(material, taps: int = FIS_TAPS) -> FISTable:
     taps = int(taps)
     if not 1 <= taps <= 1024:
         raise InputError(f"filtered importance sampling needs 1..1024 taps, got {taps}")
-    sampler = FactoredSampler(material, cosine=0.0)
+    try:
+        sampler = FactoredSampler(material, cosine=0.0)
+    except InputError as exc:
+        raise InputError(f"filtered importance sampling: the model's half-vector density is unusable ({exc})") from None
     if not sampler.densities or sampler.shares[-1] > 0:
         raise InputError("filtered importance sampling needs a model with a half-vector (h) factor; "
                          "this one has none (use the lobe table: method 'lobe')")

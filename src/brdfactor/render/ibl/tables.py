@@ -35,10 +35,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...errors import unknown_choice
+from ...errors import InputError, unknown_choice
 from ..envmaps import EnvMap
 from .fis import fis_gather, fit_fis_table
-from .halfvector import half_vector_densities
 from .lobefit import fit_view_table, lobe_samples, view_quadrature
 from .lobes import view_directions
 from .prefilter import lookup
@@ -116,12 +115,15 @@ def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | Non
     candidates = {}
     if method in ("auto", "lobe"):
         candidates["lobe"] = fit_view_table(material, taps=taps)
-    if method == "lobe" or not half_vector_densities(material):
-        if method == "fis":
-            return fit_fis_table(material)   # its error names the missing h factor
+    if method == "lobe":
         return candidates["lobe"]
     taps_tried = (fis_taps,) if fis_taps is not None else FIS_TAP_CHOICES
-    candidates.update({f"fis{n}": fit_fis_table(material, n) for n in taps_tried})
+    try:
+        candidates.update({f"fis{n}": fit_fis_table(material, n) for n in taps_tried})
+    except InputError:   # no h factor, or an h density of zeros: no FIS for this model
+        if method == "fis":
+            raise
+        return candidates["lobe"]
     scores = probe_scores(material, candidates, quantize=quantize)
     best = max(scores.values())
     name = next(k for k in candidates if scores[k] >= best - PROBE_TOLERANCE_DB)

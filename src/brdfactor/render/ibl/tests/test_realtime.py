@@ -159,9 +159,11 @@ def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic, satin
     assert fit_env_table(heavy_tailed_model(), method="lobe").method == "lobe"
     assert fit_env_table(isotropic, method="fis").method == "fis"
     no_h = FactoredBRDF([np.ones((8, 8, 3))], 0.2, Layout("pp", (("wi", 0), ("wo", 0)), ("p",)))
-    assert fit_env_table(no_h).method == "lobe"
-    with pytest.raises(InputError, match="half-vector"):
-        fit_env_table(no_h, method="fis")
+    dark_h = FactoredBRDF([np.ones((8, 8, 3)), np.zeros((8, 8, 3))], 0.3, interpolation="linear")
+    for model in (no_h, dark_h):
+        assert fit_env_table(model).method == "lobe"
+        with pytest.raises(InputError, match="half-vector"):
+            fit_env_table(model, method="fis")
     with pytest.raises(UnknownChoiceError, match="auto, fis, lobe"):
         fit_env_table(isotropic, method="sampled")
 
