@@ -12,7 +12,7 @@ import numpy as np
 
 from ..._optional import require
 from .ggx import DFG_RES, GGX_LAYERS, dfg_table, ggx_stack
-from .shading import ENV_UNIFORM_BYTES, env_kind, env_uniform, table_textures
+from .shading import ENV_UNIFORM_BYTES, env_kind, env_uniform, table_views
 from .tables import fit_env_table
 
 #: float16 range: prefiltered radiance above it is clipped on upload
@@ -43,14 +43,17 @@ class EnvBinder:
 
     # -- uploads --
     def _texture(self, data: np.ndarray, layers: bool = False):
+        """An rgba16float texture of ``(H, W, C)`` data, or of ``(N, H, W, C)``: a 3-D texture
+        (*layers*, the prefiltered stack) or else a 2-D array (the FIS weights)."""
         a = _rgba16(data)
-        n, h, w = (a.shape[0], a.shape[1], a.shape[2]) if layers else (1, a.shape[0], a.shape[1])
+        stacked = a.ndim == 4
+        n, h, w = (a.shape[0], a.shape[1], a.shape[2]) if stacked else (1, a.shape[0], a.shape[1])
         U = self.wgpu.TextureUsage
         tex = self.device.create_texture(size=(w, h, n), format="rgba16float", dimension="3d" if layers else "2d",
                                          usage=U.TEXTURE_BINDING | U.COPY_DST)
         self.device.queue.write_texture({"texture": tex, "origin": (0, 0, 0), "mip_level": 0}, a,
                                         {"offset": 0, "bytes_per_row": w * 8, "rows_per_image": h}, (w, h, n))
-        view = tex.create_view()
+        view = tex.create_view(dimension="2d-array") if stacked and not layers else tex.create_view()
         return tex, view
 
     def table(self, material):
@@ -99,11 +102,11 @@ class EnvBinder:
                        {"binding": 1, "visibility": S,
                         "texture": {"sample_type": "float", "view_dimension": "3d"}},
                        {"binding": 2, "visibility": S, "buffer": {"type": "uniform"}}]
-            n_tex = {"lambert": 0, "ggx": 1, "factored": table_textures(taps, planar, method)}[kind]
-            if n_tex:
+            views = {"lambert": [], "ggx": ["2d"], "factored": table_views(taps, planar, method)}[kind]
+            if views:
                 entries.append({"binding": 3, "visibility": S, "sampler": {"type": "filtering"}})
-            entries += [{"binding": 4 + k, "visibility": S, "texture": {"sample_type": "float", "view_dimension": "2d"}}
-                        for k in range(n_tex)]
+            entries += [{"binding": 4 + k, "visibility": S, "texture": {"sample_type": "float", "view_dimension": d}}
+                        for k, d in enumerate(views)]
             hit = self.device.create_bind_group_layout(entries=entries)
             self._layouts[variant] = hit
         return hit

@@ -28,9 +28,21 @@ lobe on the same 128-row map scores 40.1 dB). 32 taps reach 35.9 dB once the sta
 up to :math:`n = 2^{14}` (with the stack's old top, :math:`n = 1024`, they stop at 31 dB: the
 core needs sharper layers than any lobe-table texel uses).
 
-The GPU texture (one ``N x 1`` rgba16float row): :math:`(h_x, h_y, h_z, \log_2\omega_{h})`
-per tap (float16 keeps the small ω of sharp taps only as a logarithm); ``h`` is normalised
-after the read, on the GPU and in the CPU twin alike.
+**Tabulated weights.** For a fixed :math:`h_j` the weight
+:math:`w_j(\omega_o) = 4\,\omega_{h,j}\,(f(\omega_j, \omega_o) - k_d)` is smooth in
+:math:`\omega_o` (the sharp factor q(h) is constant along it), so it is tabulated on a
+:data:`FIS_VIEW_RES`² parabolic map of :math:`\omega_o` (:func:`~.lobes.view_directions`) and
+read bilinearly: the shader evaluates no BRDF, two lookups a tap (the weight and the layer),
+:math:`L \mathrel{+}= w_j(\omega_o)\,(\omega_o\cdot h_j)\cos\theta_j\,P(\omega_j)`. Where
+:math:`\omega_j` lies below the horizon the table holds f at the horizon, capped at the tap's
+largest valid weight (the shader drops those taps; the cap keeps them from bleeding into
+valid texels). Measured against the BRDF evaluated per tap (the aluminium, malachite and
+phenolic auto models, sphere, four maps): −0.0 to −1.1 dB at 32², −1.4 to −7 dB at 16².
+
+The GPU textures: one ``N x 1`` rgba16float row of :math:`(h_x, h_y, h_z, \log_2\omega_{h})`
+per tap (float16 keeps the small ω of sharp taps only as a logarithm; ``h`` is normalised
+after the read, on the GPU and in the CPU twin alike), and an ``N``-layer array of the
+weights, ``R x R`` rgba16float each (1 MB for 128 taps).
 """
 from __future__ import annotations
 
@@ -41,42 +53,55 @@ import numpy as np
 from ...errors import InputError
 from . import sh
 from .factored import FactoredSampler
+from .lobes import _bilinear, view_directions
 from .prefilter import lookup_layers
 
 #: the default number of taps (the fewest :mod:`.tables` tries; against the exact lobe on the
 #: residual of royal_esplanade, aluminium auto fit: 16 taps 34.7 dB, 32 taps 35.9, 64 taps 36.0)
 FIS_TAPS = 32
+#: view texels per side of the tabulated tap weights
+FIS_VIEW_RES = 32
 
 
 @dataclass
 class FISTable:
-    """The taps of :func:`fit_fis_table` (module docstring): unit half vectors ``h (M, 3)`` and
-    ``log2_omega (M,)``, :math:`\\log_2 (1 / (N p_h(h_j)))`, as the GPU reads them (float16);
-    *M* ≤ *N*: a failed sample of the pattern is no tap (it would add 0)."""
+    """The taps of :func:`fit_fis_table` (module docstring): unit half vectors ``h (M, 3)``,
+    ``log2_omega (M,)`` (:math:`\\log_2 (1 / (N p_h(h_j)))`) and the tabulated weights
+    ``weights (M, R, R, 3)`` over the view map, as the GPU reads them (float16); *M* ≤ *N*:
+    a failed sample of the pattern is no tap (it would add 0)."""
 
     h: np.ndarray
     log2_omega: np.ndarray
+    weights: np.ndarray
     method = "fis"
     planar = False
-    shrink = 1.0
 
     @property
     def taps(self) -> int:
         return int(self.h.shape[0])
 
+    @property
+    def shrink(self) -> float:
+        """The view map's shrink (:func:`~.lobes.view_directions`: outer texel centres on the horizon)."""
+        return 1.0 - 1.0 / self.weights.shape[1]
+
     def textures(self) -> list:
-        """One ``(1, N, 4)`` float16 texture: ``(h, log2 ω_h)`` per tap."""
+        """``(1, M, 4)`` float16: ``(h, log2 ω_h)`` per tap; ``(M, R, R, 4)`` float16: the weights
+        (a texture array, one layer a tap)."""
         row = np.concatenate([self.h, self.log2_omega[:, None]], axis=1)[None]
-        return [np.ascontiguousarray(row.astype(np.float16))]
+        w = np.concatenate([self.weights, np.zeros(self.weights.shape[:3] + (1,))], axis=-1)
+        return [np.ascontiguousarray(row.astype(np.float16)), np.ascontiguousarray(w.astype(np.float16))]
 
     @property
     def nbytes(self) -> int:
         return sum(t.nbytes for t in self.textures())
 
     def read(self):
-        """``(h (N, 3) unit, ω_h (N,))`` from the float16 texture, as the shader reads them."""
-        t = self.textures()[0][0].astype(np.float64)
-        return t[:, :3] / np.linalg.norm(t[:, :3], axis=1, keepdims=True), np.exp2(t[:, 3])
+        """``(h (M, 3) unit, ω_h (M,), weights (M, R, R, 3))`` from the float16 textures, as the
+        shader reads them."""
+        row, w = (t.astype(np.float64) for t in self.textures())
+        t = row[0]
+        return t[:, :3] / np.linalg.norm(t[:, :3], axis=1, keepdims=True), np.exp2(t[:, 3]), w[..., :3]
 
 
 def hammersley(n: int) -> np.ndarray:
@@ -91,12 +116,14 @@ def hammersley(n: int) -> np.ndarray:
     return np.stack([(j.astype(np.float64) + 0.5) / n, rev], axis=1)
 
 
-def fit_fis_table(material, taps: int = FIS_TAPS) -> FISTable:
+def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RES) -> FISTable:
     """The fixed taps of *material* (a factored model with at least one h factor): the
-    Hammersley pattern through its h densities' mixture (module docstring)."""
+    Hammersley pattern through its h densities' mixture, and their weights tabulated on a
+    ``view_res``² view map (module docstring)."""
     taps = int(taps)
-    if not 1 <= taps <= 1024:
-        raise InputError(f"filtered importance sampling needs 1..1024 taps, got {taps}")
+    if not 1 <= taps <= 1024 or not 2 <= int(view_res) <= 128:
+        raise InputError(f"filtered importance sampling needs 1..1024 taps and a view map of 2..128 texels, "
+                         f"got {taps}, {view_res}")
     try:
         sampler = FactoredSampler(material, cosine=0.0)
     except InputError as exc:
@@ -118,31 +145,56 @@ def fit_fis_table(material, taps: int = FIS_TAPS) -> FISTable:
     ok = (p_h > 0) & (h[:, 2] > 0)   # a failed sample (outside the map, below the horizon) counts 0
     if not ok.any():
         raise InputError("every tap of the half-vector density failed (an empty texture?)")
-    return FISTable(h=h[ok] / np.linalg.norm(h[ok], axis=1, keepdims=True), log2_omega=-np.log2(taps * p_h[ok]))
+    h = h[ok] / np.linalg.norm(h[ok], axis=1, keepdims=True)
+    omega_h = 1.0 / (taps * p_h[ok])
+    return FISTable(h=h, log2_omega=np.log2(omega_h), weights=tap_weights(material, h, omega_h, int(view_res)))
 
 
-def fis_gather(lighting, table: FISTable, frames, wo: np.ndarray, material, *, quantize=None) -> np.ndarray:
+def tap_weights(material, h: np.ndarray, omega_h: np.ndarray, res: int) -> np.ndarray:
+    """``(M, res, res, 3)``: :math:`4\\omega_{h,j} (f(\\omega_j, \\omega_o) - k_d)` at the view
+    map's texel centres, f at the horizon where ωj is below it, capped at the tap's largest
+    valid weight (module docstring)."""
+    wo = view_directions(res)[0]
+    kd = _kd(material)
+    out = np.zeros((h.shape[0], wo.shape[0], 3))
+    for j, (hj, oj) in enumerate(zip(h, omega_h)):
+        oh = wo @ hj
+        wi = 2.0 * oh[:, None] * hj[None, :] - wo
+        valid = (oh > 0) & (wi[:, 2] > 0)
+        wi[:, 2] = np.maximum(wi[:, 2], 1e-3)
+        wi /= np.linalg.norm(wi, axis=1, keepdims=True)
+        w = 4.0 * oj * np.maximum(material.eval(wi, wo, check=False) - kd[None, :], 0.0)
+        out[j] = np.minimum(w, w[valid].max(axis=0) if valid.any() else 0.0)
+    return out.reshape(h.shape[0], res, res, 3)
+
+
+def _kd(material) -> np.ndarray:
+    kd = getattr(material, "kd", None)
+    return np.zeros(3) if kd is None else np.broadcast_to(np.asarray(kd, dtype=np.float64), (3,))
+
+
+def fis_gather(lighting, table: FISTable, frames, wo: np.ndarray, material) -> np.ndarray:
     """The residual environment's part ``(N, 3)`` of the radiance (the CPU twin of the shader):
-    frames ``(t, b, n)`` and local view directions *wo* ``(N, 3)`` of the points."""
+    frames ``(t, b, n)`` and local view directions *wo* ``(N, 3)`` of the points; *material*
+    only gives kd (the taps' weights are tabulated)."""
     t, b, n = frames
-    h, omega_h = table.read()
-    kd = np.zeros(3) if getattr(material, "kd", None) is None else np.broadcast_to(material.kd, (3,))
+    h, omega_h, weights = table.read()
+    kd = _kd(material)
     out = kd[None, :] * sh.irradiance(lighting.sh, lighting.to_map(n))
     top = lighting.stack.shape[0] - 1
-    kw = {} if quantize is None else {"quantize": quantize}
-    for hj, oj in zip(h, omega_h):
+    st = 0.5 + 0.5 * table.shrink * wo[:, :2] / (1.0 + wo[:, 2:3])
+    for hj, oj, wj in zip(h, omega_h, weights):
         oh = wo @ hj
         wi = 2.0 * oh[:, None] * hj[None, :] - wo
         ok = (oh > 0) & (wi[:, 2] > 0)
         if not ok.any():
             continue
-        omega = 4.0 * oh[ok] * oj
-        level = np.clip(np.log2(np.maximum(2 * np.pi / omega - 1.0, 1.0)), 0.0, top)
+        level = np.clip(np.log2(np.maximum(2 * np.pi / (4.0 * oh[ok] * oj) - 1.0, 1.0)), 0.0, top)
         w = wi[ok]
         world = w[:, :1] * t[ok] + w[:, 1:2] * b[ok] + w[:, 2:3] * n[ok]
-        f = np.maximum(material.eval(w, wo[ok], check=False, **kw) - kd[None, :], 0.0)
-        out[ok] += f * (w[:, 2] * omega)[:, None] * lookup_layers(lighting.stack, lighting.to_map(world), level)
+        out[ok] += _bilinear(wj, st[ok]) * (w[:, 2] * oh[ok])[:, None] * lookup_layers(
+            lighting.stack, lighting.to_map(world), level)
     return out
 
 
-__all__ = ["FISTable", "FIS_TAPS", "fit_fis_table", "fis_gather", "hammersley"]
+__all__ = ["FISTable", "FIS_TAPS", "FIS_VIEW_RES", "fit_fis_table", "fis_gather", "hammersley", "tap_weights"]

@@ -190,7 +190,7 @@ def shade_environment(gbuffer, camera, material, lighting: EnvLighting, table, *
     mask = np.asarray(gbuffer.mask, dtype=bool)
     out = np.zeros((mask.size, 3))
     if table.method == "fis":
-        out[idx] = fis_gather(lighting, table, frames, wo, material, quantize=quantize)
+        out[idx] = fis_gather(lighting, table, frames, wo, material)
     else:
         out[idx] = gather(lighting, table, frames, wo, diffuse)
     every = list(lighting.lights()) + list(lights)

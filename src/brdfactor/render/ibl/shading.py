@@ -12,8 +12,9 @@ binding 1  the layers, ``texture_3d<f32>`` (rgba16float; x, y equirectangular, u
 binding 2  ``EnvParams`` (:func:`env_uniform`): rotation, top layer, table shrink, SH rows
 binding 3  sampler of the material's tables (linear, clamp to edge)
 binding 4+ the lobe table of a factored material (:meth:`~.lobes.ViewTable.textures`), its
-           FIS taps (:meth:`~.fis.FISTable.textures`: one ``N x 1`` row, read by
-           ``textureLoad``), or the DFG table of the split-sum GGX material
+           FIS taps (:meth:`~.fis.FISTable.textures`: an ``N x 1`` row read by ``textureLoad``
+           and a texture array of the tabulated weights), or the DFG table of the split-sum
+           GGX material
 =========  ==========================================================================
 
 Kinds (:func:`env_kind`): ``"factored"`` (the lobe table, :mod:`.realtime`; ``taps`` 1 or 4,
@@ -108,21 +109,15 @@ fn env_radiance(s: Surface, v: vec3<f32>, vw: vec3<f32>, fv: BrdfView) -> vec3<f
 """
 
 
-def table_textures(taps: int, planar: bool = False, method: str = "lobe") -> int:
-    """How many table textures a factored variant reads (the FIS taps: one)."""
-    if method == "fis":
-        return 1
-    return 2 if planar else (4 if taps > 1 else 3)
-
-
 FIS = """\
 @group(2) @binding(4) var env_tab0: texture_2d<f32>;
+@group(2) @binding(5) var env_tab1: texture_2d_array<f32>;
 
-// Filtered importance sampling (brdfactor.render.ibl.fis): kd E(n) + sum_j (f(l_j, v) - kd)
-// cos(l_j) omega_j P_level(omega_j)(l_j), the taps (h_j, log2 omega_h) one texel each.
-fn env_radiance(s: Surface, v: vec3<f32>, vw: vec3<f32>, fv_lights: BrdfView) -> vec3<f32> {
-    let fv = brdf_view(v);
-    let kd = brdf_material.kd.rgb;
+// Filtered importance sampling (brdfactor.render.ibl.fis): kd E(n) + sum_j w_j(v) (v.h_j)
+// cos(l_j) P_level(omega_j)(l_j); the taps (h_j, log2 omega_h) one texel each, their weights
+// w_j = 4 omega_h (f - kd) tabulated over the view map (one array layer a tap).
+fn env_radiance(s: Surface, v: vec3<f32>, vw: vec3<f32>, fv: BrdfView) -> vec3<f32> {
+    let st = 0.5 + 0.5 * env_params.table.x * v.xy / (1.0 + v.z);
     let taps = textureDimensions(env_tab0).x;
     var spec = vec3<f32>(0.0);
     for (var j = 0u; j < taps; j = j + 1u) {
@@ -131,21 +126,27 @@ fn env_radiance(s: Surface, v: vec3<f32>, vw: vec3<f32>, fv_lights: BrdfView) ->
         let oh = dot(v, h);
         let l = 2.0 * oh * h - v;
         if (oh > 0.0 && l.z > 0.0) {
-            let omega = 4.0 * oh * exp2(tap.w);
-            let level = log2(max(6.28318530718 / omega - 1.0, 1.0));
+            let level = log2(max(6.28318530718 / (4.0 * oh * exp2(tap.w)) - 1.0, 1.0));
             let lw = l.x * s.t + l.y * s.b + l.z * s.n;
-            let f = max(brdf_light(l, v, fv) - kd, vec3<f32>(0.0));
-            spec = spec + f * (l.z * omega) * env_layer(lw, level);
+            let w = textureSampleLevel(env_tab1, env_table_sampler, st, i32(j), 0.0).rgb;
+            spec = spec + w * (l.z * oh) * env_layer(lw, level);
         }
     }
-    return kd * env_sh(s.n) + spec;
+    return brdf_material.kd.rgb * env_sh(s.n) + spec;
 }
 """
 
 
+def table_views(taps: int, planar: bool = False, method: str = "lobe") -> list:
+    """The view dimension of each table texture a factored variant reads (binding 4 on)."""
+    if method == "fis":
+        return ["2d", "2d-array"]
+    return ["2d"] * (2 if planar else (4 if taps > 1 else 3))
+
+
 def _factored(taps: int, diffuse: str, planar: bool = False) -> str:
     """``env_radiance`` of a factored material: the lobe table at the view direction."""
-    n_tex = table_textures(taps, planar)
+    n_tex = len(table_views(taps, planar))
     lines = [f"@group(2) @binding({4 + k}) var env_tab{k}: texture_2d<f32>;" for k in range(n_tex)]
     lines += ["", "fn env_radiance(s: Surface, v: vec3<f32>, vw: vec3<f32>, fv: BrdfView) -> vec3<f32> {",
               "    let st = 0.5 + 0.5 * env_params.table.x * v.xy / (1.0 + v.z);",

@@ -76,7 +76,7 @@ def _frames(n: int, rng) -> tuple:
     return t, np.cross(nrm, t), nrm
 
 
-def probe_scores(material, tables: dict, lighting=None, *, quantize=None) -> dict:
+def probe_scores(material, tables: dict, lighting=None) -> dict:
     """The probe score (dB) of each table of *tables* (name -> table): the PSNR of the
     residual environment's part, Reinhard tone-mapped at the exposure 1 / mean of the exact
     integral (module docstring); *lighting*: the prepared probe (its key lights removed,
@@ -94,7 +94,7 @@ def probe_scores(material, tables: dict, lighting=None, *, quantize=None) -> dic
     out = {}
     for name, table in tables.items():
         if table.method == "fis":
-            est = fis_gather(lighting, table, frames, wo, material, quantize=quantize)
+            est = fis_gather(lighting, table, frames, wo, material)
         else:
             est = gather(lighting, table, frames, wo, "sh")
         mse = np.mean((k * est / (1 + k * est) - k * ref / (1 + k * ref)) ** 2)
@@ -102,7 +102,7 @@ def probe_scores(material, tables: dict, lighting=None, *, quantize=None) -> dic
     return out
 
 
-def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | None = None, quantize=None):
+def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | None = None):
     """The table of *material* for real-time environment lighting by *method*
     (:data:`METHODS`): a :class:`~.lobes.ViewTable` (``taps``: 1, 4 or ``"auto"``) or a
     :class:`~.fis.FISTable` (``fis_taps`` taps; default: the probe's choice among
@@ -124,7 +124,7 @@ def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | Non
         if method == "fis":
             raise
         return candidates["lobe"]
-    scores = probe_scores(material, candidates, quantize=quantize)
+    scores = probe_scores(material, candidates)
     best = max(scores.values())
     name = next(k for k in candidates if scores[k] >= best - PROBE_TOLERANCE_DB)
     chosen = candidates[name]

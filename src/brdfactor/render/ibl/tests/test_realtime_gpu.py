@@ -7,6 +7,7 @@ import pytest
 
 from brdfactor.factor.model import FactoredBRDF
 from brdfactor.render.envmaps import rotation_y
+from brdfactor.render.ibl.fis import FIS_VIEW_RES
 from brdfactor.render.ibl.ggx import GGXMaterial
 from brdfactor.render.ibl.montecarlo import shading_points
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
@@ -82,8 +83,8 @@ def test_gpu_matches_its_cpu_twin(renderer, sky, which, taps, diffuse, request):
 
 
 def test_fis_on_the_gpu_matches_its_cpu_twin(renderer, sky):
-    """A lobe sharper than the lobe table holds gets the FIS taps by default; the GPU's 32 taps
-    (BRDF evaluations and layer lookups) agree with the CPU twin's."""
+    """A lobe sharper than the lobe table holds gets the FIS taps by default; the GPU's taps
+    (tabulated weights and layer lookups) agree with the CPU twin's."""
     model = heavy_tailed_model()
     mesh, cam = uv_sphere(), camera(96)
     res = renderer.render(mesh, model, cam, [], env=sky)
@@ -94,7 +95,7 @@ def test_fis_on_the_gpu_matches_its_cpu_twin(renderer, sky):
     got = _display_psnr(cpu, res.hdr, gb.mask)
     print(f"FIS: GPU vs CPU {got:.1f} dB")
     assert got >= TOL["gpu_cpu_psnr"]
-    assert renderer.env_binder().nbytes(model, sky)["fis_taps"] == 8 * table.taps
+    assert renderer.env_binder().nbytes(model, sky)["fis_taps"] == table.nbytes == 8 * table.taps * (1 + FIS_VIEW_RES ** 2)
 
 
 def _turned(mesh: Mesh, degrees: float) -> Mesh:
