@@ -91,10 +91,10 @@ TOL = {
     "env_realtime_mc_psnr": 35.0,  # dB: real-time vs Monte Carlo of the same factored model (the issue's target)
     "sampler_weight_max": 50.0,  # largest f cos / pdf of the factored sampler over its mean (a sharp polar_sqrt
                                  # lobe, 200k samples: measured 7; 4.7e4 when the pdf vanished at the pole)
-    "env_fis_albedo": 1e-2,    # FIS taps under a white environment vs a fine quadrature of the albedo, 1024 taps
-                               # (measured 0.4 %: float16 log2 of the taps' solid angles)
+    "env_fis_albedo": 1e-2,    # FIS taps under a white environment vs a fine quadrature of the albedo, 256 taps
+                               # (measured 0.2 %: float16 weights and log2 solid angles, 32² tabulation)
     "env_fis_albedo_default": 0.08,  # the same with the default 32 taps (measured 5.1 %, at 72° from the normal)
-    "env_fis_gain_db": 3.0,    # FIS over the lobe table on a heavy-tailed 0.3° lobe under sky (measured 8.3 dB)
+    "env_fis_gain_db": 3.0,    # FIS over the lobe table on a heavy-tailed 0.3° lobe under sky (measured 13 dB)
     "env_anisotropy_corr": 0.9,  # correlation of the anisotropy signal (image - image with tangents turned 90°)
                                  # real-time vs exact quadrature (satin, studio: measured 0.94 / 0.97 with 4 taps)
 }

@@ -103,7 +103,7 @@ def register(sub):
                    help="light by an environment map (.hdr/.exr/.pfm) or a built-in; repeatable, 'e' switches")
     p.add_argument("--env-method", default="auto", metavar="|".join(ENV_METHODS),
                    help="a factored BRDF's environment table (as brdfactor render; 'lobe' is the fastest: "
-                        "FIS evaluates the BRDF up to 128 times a pixel)")
+                        "FIS reads up to 256 textures a pixel)")
     p.add_argument("--frames", type=int, default=0, metavar="N",
                    help=f"draw N frames, then exit (0: run until closed; at most {MAX_FRAMES:,})")
     p.add_argument("-o", "--out", "--screenshot", dest="screenshot", metavar="OUT.png",

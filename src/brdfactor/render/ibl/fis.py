@@ -37,7 +37,7 @@ read bilinearly: the shader evaluates no BRDF, two lookups a tap (the weight and
 :math:`\omega_j` lies below the horizon the table holds f at the horizon, capped at the tap's
 largest valid weight (the shader drops those taps; the cap keeps them from bleeding into
 valid texels). Measured against the BRDF evaluated per tap (the aluminium, malachite and
-phenolic auto models, sphere, four maps): −0.0 to −1.1 dB at 32², −1.4 to −7 dB at 16².
+phenolic auto models, sphere, four maps): −0.0 to −1.1 dB at 32² (aluminium at 16²: −1.4 to −7 dB).
 
 The GPU textures: one ``N x 1`` rgba16float row of :math:`(h_x, h_y, h_z, \log_2\omega_{h})`
 per tap (float16 keeps the small ω of sharp taps only as a logarithm; ``h`` is normalised
@@ -61,6 +61,8 @@ from .prefilter import lookup_layers
 FIS_TAPS = 32
 #: view texels per side of the tabulated tap weights
 FIS_VIEW_RES = 32
+#: the most taps: one texture-array layer each, and WebGPU guarantees 256 layers
+MAX_TAPS = 256
 
 
 @dataclass
@@ -121,8 +123,8 @@ def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RE
     Hammersley pattern through its h densities' mixture, and their weights tabulated on a
     ``view_res``² view map (module docstring)."""
     taps = int(taps)
-    if not 1 <= taps <= 1024 or not 2 <= int(view_res) <= 128:
-        raise InputError(f"filtered importance sampling needs 1..1024 taps and a view map of 2..128 texels, "
+    if not 1 <= taps <= MAX_TAPS or not 2 <= int(view_res) <= 128:
+        raise InputError(f"filtered importance sampling needs 1..{MAX_TAPS} taps and a view map of 2..128 texels, "
                          f"got {taps}, {view_res}")
     try:
         sampler = FactoredSampler(material, cosine=0.0)

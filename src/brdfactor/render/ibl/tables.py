@@ -7,7 +7,8 @@ r"""The real-time table of a factored material under an environment: a lobe tabl
     lobe about one axis; 2–4 textures, one layer lookup a pixel);
 ``"fis"``
     filtered importance sampling with the model's own half-vector densities (:mod:`.fis`;
-    one small texture, N BRDF evaluations and layer lookups a pixel; N the probe's choice
+    two small textures (the taps and their weights tabulated over the view), 2N lookups a
+    pixel and no BRDF evaluation; N the probe's choice
     among :data:`FIS_TAP_CHOICES`, as for ``"auto"``);
 ``"auto"`` (the default)
     the cheapest of the lobe table and FIS with 32, 64 or 128 taps whose score on a *probe*
@@ -17,7 +18,7 @@ r"""The real-time table of a factored material under an environment: a lobe tabl
     :func:`probe_environment`. A model without an h factor has no FIS.
 
 FIS with N taps is a consistent estimator of the lighting integral: it converges to the Monte
-Carlo answer as N grows, at N BRDF evaluations a pixel; the lobe table costs one layer lookup
+Carlo answer as N grows, at 2N lookups a pixel; the lobe table costs one layer lookup
 but holds one lobe per view. Measured against Monte Carlo of the same models (sphere, 48 px,
 sky and three shared maps; ``benchmarks/ibl-study-summary.md``): the lobe table scores
 28.4–36.5 dB on the `fit --auto` model of Neural-BRDF aluminium (a 0.3° core with tails to

@@ -13,7 +13,7 @@ from brdfactor.render.envmaps import EnvMap, get_envmap, rotation_y
 from brdfactor.render.envmaps.builtin import SUN_DIRECTION
 from brdfactor.render.ibl import integrate_until, sh
 from brdfactor.render.ibl.compare import image_figures
-from brdfactor.render.ibl.fis import FIS_TAPS, FISTable, fis_gather, fit_fis_table
+from brdfactor.render.ibl.fis import FIS_TAPS, MAX_TAPS, FISTable, fis_gather, fit_fis_table
 from brdfactor.render.ibl.lights import extract_key_lights, median_cut
 from brdfactor.render.ibl.lobefit import fit_view_table
 from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
@@ -134,14 +134,14 @@ def test_the_albedo_of_a_sharp_lobe_is_resolved():
 
 def test_fis_taps_integrate_the_directional_albedo():
     """Under a white environment the FIS estimate is the taps' quadrature of ∫ f cos dωi: with
-    the model's own h density it converges to the albedo (1024 taps), and the default 32 taps
-    are within a few percent at every view."""
+    the model's own h density it converges to the albedo (256 taps, the most), and the default
+    32 taps are within a few percent at every view."""
     model = heavy_tailed_model()
     white = prepare_environment("white?height=64", height=32)
     wo = view_directions(8)[0][::5]
     frames = tuple(np.tile(e, (len(wo), 1)) for e in np.eye(3))
     ref = np.array([_half_vector_albedo(model, w) for w in wo])
-    for taps, tol in ((1024, TOL["env_fis_albedo"]), (FIS_TAPS, TOL["env_fis_albedo_default"])):
+    for taps, tol in ((MAX_TAPS, TOL["env_fis_albedo"]), (FIS_TAPS, TOL["env_fis_albedo_default"])):
         got = fis_gather(white, fit_fis_table(model, taps), frames, wo, model)
         print(f"{taps} taps: worst relative error {np.max(np.abs(got / ref - 1)):.4f}")
         np.testing.assert_allclose(got, ref, rtol=tol)
