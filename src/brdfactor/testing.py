@@ -93,7 +93,7 @@ TOL = {
                                  # lobe, 200k samples: measured 7; 4.7e4 when the pdf vanished at the pole)
     "env_fis_albedo": 1e-2,    # FIS taps under a white environment vs a fine quadrature of the albedo, 256 taps
                                # (measured 0.2 %: float16 weights and log2 solid angles, 32² tabulation)
-    "env_fis_albedo_default": 0.08,  # the same with the default 32 taps (measured 5.1 %, at 72° from the normal)
+    "env_fis_albedo_default": 0.08,  # the same with the default 32 taps (measured 2.2 %)
     "env_fis_gain_db": 3.0,    # FIS over the lobe table on a heavy-tailed 0.3° lobe under sky (measured 13 dB)
     "env_anisotropy_corr": 0.9,  # correlation of the anisotropy signal (image - image with tangents turned 90°)
                                  # real-time vs exact quadrature (satin, studio: measured 0.94 / 0.97 with 4 taps)
