@@ -11,8 +11,8 @@ r"""The real-time table of a factored material under an environment: a lobe tabl
     pixel and no BRDF evaluation; N the probe's choice
     among :data:`FIS_TAP_CHOICES`, as for ``"auto"``);
 ``"auto"`` (the default)
-    the cheapest of the lobe table and FIS with 32, 64 or 128 taps whose score on a *probe*
-    is within :data:`PROBE_TOLERANCE_DB` of the best's (:func:`probe_scores`): the PSNR,
+    the lobe table when its score on a *probe* is within :data:`PROBE_TOLERANCE_DB` of the best
+    of FIS with 32, 64 or 128 taps, else the best of those (:func:`probe_scores`): the PSNR,
     tone-mapped, of the real-time estimate against the exact lighting integral at
     :data:`PROBE_CONFIGS` view directions in random shading frames under
     :func:`probe_environment`. A model without an h factor has no FIS.
@@ -47,7 +47,8 @@ from .realtime import gather, prepare_environment
 METHODS = ("auto", "lobe", "fis")
 #: the tap counts FIS is tried with, cheapest first
 FIS_TAP_CHOICES = (32, 64, 128)
-#: ``"auto"`` takes the cheapest candidate within this of the best probe score (dB)
+#: ``"auto"`` keeps the lobe table within this of the best probe score (dB); beyond it, FIS
+#: with the best score (with tabulated weights a tap costs two lookups: quality first)
 PROBE_TOLERANCE_DB = 2.0
 #: view directions of the probe (the texel centres of an 8 x 8 view map), each in a random frame
 PROBE_CONFIGS = 64
@@ -106,7 +107,7 @@ def probe_scores(material, tables: dict, lighting=None) -> dict:
 def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | None = None):
     """The table of *material* for real-time environment lighting by *method*
     (:data:`METHODS`): a :class:`~.lobes.ViewTable` (``taps``: 1, 4 or ``"auto"``) or a
-    :class:`~.fis.FISTable` (``fis_taps`` taps; default: the probe's choice among
+    :class:`~.fis.FISTable` (``fis_taps`` taps; default: the best on the probe among
     :data:`FIS_TAP_CHOICES`). The returned table's ``probe`` attribute holds the scores
     of the candidates, when a probe chose."""
     if method not in METHODS:
@@ -127,7 +128,10 @@ def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | Non
         return candidates["lobe"]
     scores = probe_scores(material, candidates)
     best = max(scores.values())
-    name = next(k for k in candidates if scores[k] >= best - PROBE_TOLERANCE_DB)
+    if "lobe" in scores and scores["lobe"] >= best - PROBE_TOLERANCE_DB:
+        name = "lobe"   # the cheapest, and close enough
+    else:
+        name = max((k for k in candidates if k != "lobe"), key=scores.get)
     chosen = candidates[name]
     chosen.probe = scores
     return chosen

@@ -153,7 +153,7 @@ def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic, satin
     sharp = fit_env_table(heavy_tailed_model())
     best = max(sharp.probe.values())
     assert isinstance(sharp, FISTable) and sharp.probe["lobe"] < best - PROBE_TOLERANCE_DB
-    assert sharp.probe[f"fis{sharp.taps}"] >= best - PROBE_TOLERANCE_DB
+    assert sharp.probe[f"fis{sharp.taps}"] == best
     broad = fit_env_table(satin)
     assert broad.method == "lobe" and broad.probe["lobe"] >= max(broad.probe.values()) - PROBE_TOLERANCE_DB
     assert fit_env_table(heavy_tailed_model(), method="lobe").method == "lobe"
