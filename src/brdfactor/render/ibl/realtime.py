@@ -52,9 +52,11 @@ cores, modes interleaved frame by frame; ``sky``'s sun is one key light in every
   shared maps; ``benchmarks/ibl-study-summary.md``): on the `fit --auto` models the lobe
   table scores 28.4–36.5 dB (aluminium), 30.5–38.1 (malachite), 34.5–45.3 (phenolic);
   FIS 36.6–43.9 / 34.6–40.5 / 29.8–37.6 with 32 taps, 38.0–47.8 / 36.7–42.0 / 34.8–43.3
-  with 64, 42.8–46.5 (phenolic) with 128; the satin and the pqp32 fits are as good or
-  better with the lobe table. ``env_method="auto"`` (:mod:`.tables`) takes the cheapest of
-  the four within 2 dB of the best on a probe environment.
+  with 64, 42.8–46.5 (phenolic) with 128 (each with the BRDF evaluated per tap; the
+  tabulated weights cost −0.0 to −1.1 dB). ``env_method="auto"`` (:mod:`.tables`) keeps the
+  lobe table within 2 dB of the best FIS on a probe environment, else takes that FIS: in the
+  study, 128 taps for the three auto models (35.2–48.4 dB, both meshes) and for the pqp32 fits
+  of aluminium and malachite, the lobe table for the satin and phenolic's pqp32.
 
 The default is the cheapest variant that meets the error target (≥ 35 dB against Monte
 Carlo of the same model) everywhere; its speed is at the ``fps_env_factored ≥ 0.8
