@@ -136,8 +136,8 @@ def register(sub):
                    help="scale the environment's radiance by X (>= 0)")
     p.add_argument("--env-method", default="auto", metavar="|".join(ENV_METHODS),
                    help="a factored BRDF's real-time environment table: the per-view lobe table, filtered "
-                        "importance sampling with its own h densities (fis), or whichever errs less on a "
-                        "probe (auto, the default)")
+                        "importance sampling with its own h densities (fis, slower), or (auto, the default) "
+                        "the lobe table unless FIS errs clearly less on a probe environment")
     p.add_argument("--mc-noise", type=float, default=DEFAULT_NOISE, metavar="X",
                    help=f"Monte Carlo references under --env: relative pixel noise to reach (default {DEFAULT_NOISE})")
     p.add_argument("--mc-max-spp", type=int, default=DEFAULT_MAX_SPP, metavar="N",
