@@ -52,7 +52,7 @@ import numpy as np
 
 from ...errors import InputError
 from . import sh
-from .factored import FactoredSampler
+from .factored import FactoredSampler, reflect
 from .lobes import _bilinear, view_directions
 from .prefilter import lookup_layers
 
@@ -161,7 +161,7 @@ def tap_weights(material, h: np.ndarray, omega_h: np.ndarray, res: int) -> np.nd
     out = np.zeros((h.shape[0], wo.shape[0], 3))
     for j, (hj, oj) in enumerate(zip(h, omega_h)):
         oh = wo @ hj
-        wi = 2.0 * oh[:, None] * hj[None, :] - wo
+        wi = reflect(wo, np.broadcast_to(hj, wo.shape))
         valid = (oh > 0) & (wi[:, 2] > 0)
         wi[:, 2] = np.maximum(wi[:, 2], 1e-3)
         wi /= np.linalg.norm(wi, axis=1, keepdims=True)
@@ -187,7 +187,7 @@ def fis_gather(lighting, table: FISTable, frames, wo: np.ndarray, material) -> n
     st = 0.5 + 0.5 * table.shrink * wo[:, :2] / (1.0 + wo[:, 2:3])
     for hj, oj, wj in zip(h, omega_h, weights):
         oh = wo @ hj
-        wi = 2.0 * oh[:, None] * hj[None, :] - wo
+        wi = reflect(wo, np.broadcast_to(hj, wo.shape))
         ok = (oh > 0) & (wi[:, 2] > 0)
         if not ok.any():
             continue

@@ -34,6 +34,8 @@ both methods shade alike. The exact integral is the lobe's quadrature
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from ...errors import InputError, unknown_choice
@@ -71,6 +73,12 @@ def probe_environment(seed: int = PROBE_SEED) -> EnvMap:
     return EnvMap(pix.astype(np.float32), name="probe")
 
 
+@lru_cache(maxsize=1)
+def _probe_lighting():
+    """The probe prepared for real-time shading (its layers take a second: once a process)."""
+    return prepare_environment(probe_environment())
+
+
 def _frames(n: int, rng) -> tuple:
     """*n* random right-handed orthonormal frames ``(t, b, n)``, each ``(n, 3)``."""
     q, _ = np.linalg.qr(rng.normal(size=(n, 3, 3)))
@@ -83,7 +91,7 @@ def probe_scores(material, tables: dict, lighting=None) -> dict:
     residual environment's part, Reinhard tone-mapped at the exposure 1 / mean of the exact
     integral (module docstring); *lighting*: the prepared probe (its key lights removed,
     which both methods shade alike)."""
-    lighting = lighting or prepare_environment(probe_environment())
+    lighting = lighting or _probe_lighting()
     wo = view_directions(int(np.sqrt(PROBE_CONFIGS)))[0]
     frames = _frames(wo.shape[0], np.random.default_rng(PROBE_SEED))
     wi, w = view_quadrature(wo, 64)
