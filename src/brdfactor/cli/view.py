@@ -8,6 +8,8 @@ wheel                zoom
 1..9, n / p          show material 1..9, the next / previous material
 + / -                exposure up / down (by 2^¼)
 e                    next environment of --env (the last step: none, the point lights alone)
+m                    next environment method of a factored BRDF: auto, lobe, fis (the title
+                     shows the table in use: the lobe table, or FIS with its taps)
 [ / ]                turn the environment about the up axis by -15 / +15 degrees
 t                    toggle the tone map (Reinhard / clamp)
 r                    reset camera, light and exposure
@@ -102,8 +104,8 @@ def register(sub):
     p.add_argument("--env", action="append", metavar="FILE|white|sky|studio",
                    help="light by an environment map (.hdr/.exr/.pfm) or a built-in; repeatable, 'e' switches")
     p.add_argument("--env-method", default="auto", metavar="|".join(ENV_METHODS),
-                   help="a factored BRDF's environment table (as brdfactor render; 'lobe' is the fastest: "
-                        "FIS reads up to 256 textures a pixel)")
+                   help="a factored BRDF's environment table at start (as brdfactor render; 'm' switches; "
+                        "'lobe' is the fastest: FIS reads up to 256 textures a pixel)")
     p.add_argument("--frames", type=int, default=0, metavar="N",
                    help=f"draw N frames, then exit (0: run until closed; at most {MAX_FRAMES:,})")
     p.add_argument("-o", "--out", "--screenshot", dest="screenshot", metavar="OUT.png",
@@ -119,10 +121,14 @@ class ViewState:
     """
 
     def __init__(self, n_materials: int, *, exposure: float = 1.0, operator: str = "reinhard",
-                 radius: float = 1.0, center=(0.0, 0.0, 0.0), distance: float | None = None, n_envs: int = 0):
+                 radius: float = 1.0, center=(0.0, 0.0, 0.0), distance: float | None = None, n_envs: int = 0,
+                 env_method: str = "auto"):
         self.n_materials = n_materials
         self.n_envs = int(n_envs)
         self.env_index, self.env_rotation = 0, 0.0
+        if env_method not in ENV_METHODS:
+            raise InputError(f"--env-method {env_method!r}: valid choices: {', '.join(ENV_METHODS)}")
+        self.env_method = env_method
         self.radius = float(radius)
         self.center = np.asarray(center, dtype=np.float64)
         self.initial_distance = 3.2 * self.radius if distance is None else float(distance)
@@ -196,6 +202,9 @@ class ViewState:
             if key == "e" and self.n_envs:
                 self.env_index = (self.env_index + 1) % (self.n_envs + 1)
                 return True
+            if key == "m" and self.n_envs:
+                self.env_method = ENV_METHODS[(ENV_METHODS.index(self.env_method) + 1) % len(ENV_METHODS)]
+                return True
             if key in ("[", "]") and self.n_envs:
                 self.env_rotation = (self.env_rotation + (ENV_STEP if key == "]" else -ENV_STEP)) % 360.0
                 return True
@@ -224,6 +233,13 @@ class ViewState:
                 self.quit = True
                 return True
         return False
+
+
+def table_label(table, method: str) -> str:
+    """How a factored material is lit under the environment, for the window title:
+    ``"auto: fis 128 taps"``, ``"lobe"``, ...: *method* asked for, and what it gave."""
+    got = f"fis {table.taps} taps" if table.method == "fis" else "lobe table"
+    return got if method == table.method else f"{method}: {got}"
 
 
 def load_materials(files, *, progress=print):
@@ -291,14 +307,15 @@ def _init_glfw(glfw):
         raise BRDFactorError(f"cannot open a window: {why}{hint}")
 
 
-def initial_state(mesh, n_materials: int, width: int, height: int, exposure, operator: str) -> ViewState:
+def initial_state(mesh, n_materials: int, width: int, height: int, exposure, operator: str,
+                  env_method: str = "auto") -> ViewState:
     """The view at start: framed on *mesh* (:func:`fit_camera` from the initial orbit)."""
     lo, hi = mesh.bounds()
     cam = fit_camera(mesh.positions, width, height, azimuth=math.degrees(VIEW_AZIMUTH),
                      elevation=math.degrees(VIEW_ELEVATION), fov_y=VIEW_FOV)
     return ViewState(n_materials, exposure=1.0 if exposure == "auto" else exposure, operator=operator,
                      radius=float(np.max(hi - lo) / 2), center=cam.target,
-                     distance=float(np.linalg.norm(cam.eye - cam.target)))
+                     distance=float(np.linalg.norm(cam.eye - cam.target)), env_method=env_method)
 
 
 def material_exposures(renderer, mesh, materials, state: ViewState, n_lights: int, size=(160, 120),
@@ -329,7 +346,7 @@ def run(args) -> int:
     _init_glfw(require("glfw", "the interactive viewer"))
     materials = load_materials(args.files)
     envs = [get_envmap(spec) for spec in args.env or ()]
-    state = initial_state(mesh, len(materials), w, h, exposure, args.tonemap)
+    state = initial_state(mesh, len(materials), w, h, exposure, args.tonemap, args.env_method)
     state.n_envs = len(envs)
     device = get_device()
     renderer = Renderer(texture_format=args.texture_format, device=device, env_method=args.env_method)
@@ -402,6 +419,8 @@ class _Viewer:
     frames: int = 0
     times: list = field(default_factory=list)
     shot: object = None
+    renderers: dict = field(default_factory=dict)
+    shown: object = None
 
     def scene(self, mat) -> tuple:
         """``(point lights, environment or None, its name)`` of the current view for *mat*."""
@@ -411,7 +430,20 @@ class _Viewer:
         if k is None or isinstance(mat, TabulatedMaterial):
             return st.lights(n_plain), None, "point lights" if k is None else "no env: tabulated"
         env = self.renderer.lighting(self.envs[k]).rotated(st.env_rotation)
-        return st.lights(n_env) if n_env else [], env, f"env {self.envs[k].name} {st.env_rotation:g}°"
+        where = f"env {self.envs[k].name} {st.env_rotation:g}°"
+        if isinstance(mat, FactoredBRDF):
+            where += f" {table_label(self.renderer_for(st.env_method).env_binder().table(mat)[0], st.env_method)}"
+        return st.lights(n_env) if n_env else [], env, where
+
+    def renderer_for(self, method: str) -> Renderer:
+        """The renderer of environment method *method* (the first one's device and options;
+        created when first asked for: each keeps its own tables and pipelines)."""
+        if self.renderer.env_method == method:
+            return self.renderer
+        if method not in self.renderers:
+            self.renderers[method] = Renderer(texture_format=self.args.texture_format, device=self.device,
+                                              env_method=method)
+        return self.renderers[method]
 
     def exposure_of(self, index: int, mat, lights, env) -> float:
         """The base exposure of material *index* under the current environment (auto: measured
@@ -435,11 +467,13 @@ class _Viewer:
         lights, env, where = self.scene(mat)
         exposure = st.exposure * self.exposure_of(st.index, mat, lights, env)
         t0 = time.perf_counter()
-        cb = self.renderer.encode(self.mesh, mat, cam, lights, exposure=exposure, operator=st.operator, env=env)
+        r = self.renderer_for(st.env_method) if env is not None else self.renderer
+        cb = r.encode(self.mesh, mat, cam, lights, exposure=exposure, operator=st.operator, env=env)
         dev.queue.submit([cb])
         tex = self.context.get_current_texture()
-        dev.queue.submit([self.blit.encode(self.renderer.display_texture, tex.create_view())])
-        self.renderer.wait()
+        dev.queue.submit([self.blit.encode(r.display_texture, tex.create_view())])
+        r.wait()
+        self.shown = r
         self.times = (self.times + [time.perf_counter() - t0])[-30:]
         self.frames += 1
         ms = 1e3 * float(np.mean(self.times))
@@ -456,7 +490,7 @@ class _Viewer:
         """The frame as presented (the window's texture), else the offscreen image."""
         if self.can_read:
             return _read_rgba8(self.device, tex, pw, ph, self.fmt.startswith("bgra"))
-        return _read_rgba8(self.device, self.renderer.display_texture, pw, ph, False)
+        return _read_rgba8(self.device, (self.shown or self.renderer).display_texture, pw, ph, False)
 
     def on_event(self, ev):
         self.state.handle(ev)

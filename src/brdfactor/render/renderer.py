@@ -436,6 +436,11 @@ class Renderer:
             self._lightings[key] = hit
         return hit[1]
 
+    @property
+    def env_method(self) -> str:
+        """How a factored material's environment table is chosen (``env_method`` of the constructor)."""
+        return self._env_options[2]
+
     def env_binder(self) -> EnvBinder:
         """The GPU resources of environments and lobe tables (:class:`~brdfactor.render.ibl.envgpu.EnvBinder`)."""
         if self._env_binder is None:

@@ -10,9 +10,10 @@ import pytest
 
 from brdfactor.cli.main import main
 from brdfactor.cli.view import ViewState
+from brdfactor.errors import InputError
 from brdfactor.factor.io import save
 from brdfactor.factor.model import FactoredBRDF
-from brdfactor.render.envmaps import read_linear_image
+from brdfactor.render.envmaps import get_envmap, read_linear_image
 
 
 @pytest.fixture
@@ -87,6 +88,48 @@ def test_view_switches_and_turns_environments():
     s.handle({"event_type": "key_down", "key": "["})
     assert s.env_rotation == 345.0
     assert not ViewState(1).handle({"event_type": "key_down", "key": "e"})  # no --env: nothing to switch
+
+
+def test_view_switches_the_environment_method():
+    """'m' steps through auto, lobe and fis (only under an environment); an unknown method
+    names the valid ones."""
+    s = ViewState(1, n_envs=1, env_method="lobe")
+    for want in ("fis", "auto", "lobe"):
+        assert s.handle({"event_type": "key_down", "key": "m"}) and s.env_method == want
+    assert not ViewState(1).handle({"event_type": "key_down", "key": "m"})
+    with pytest.raises(InputError, match="auto, lobe, fis"):
+        ViewState(1, n_envs=1, env_method="split-sum")
+
+
+@pytest.mark.gpu
+def test_view_lights_a_factored_material_by_the_method_it_shows():
+    """The window-free viewer: each method renders with its own renderer (one device), and the
+    title says which table lit the material: for a heavy-tailed sharp lobe auto chose FIS."""
+    from brdfactor.cli.view import _Viewer
+    from brdfactor.render.meshes import get_mesh
+    from brdfactor.render.renderer import Renderer
+
+    from ...tests.scenes import gpu_or_skip
+    from .support import heavy_tailed_model
+
+    gpu_or_skip()
+    mat = heavy_tailed_model()
+    args = argparse.Namespace(texture_format="log8", lights=None)
+    state = ViewState(1, n_envs=1, env_method="auto")
+    mesh = get_mesh("sphere:res=16")
+    view = _Viewer(args, None, None, "rgba8unorm", False, None, Renderer(env_method="auto"), None, mesh,
+                   [("sharp", mat)], state, {}, envs=[get_envmap("sky")])
+    view.device = view.renderer.device
+    images, labels = {}, {}
+    for method in ("auto", "lobe", "fis"):
+        state.env_method = method
+        lights, env, labels[method] = view.scene(mat)
+        r = view.renderer_for(method)
+        assert r.env_method == method and r.device is view.device and (method == "auto") == (r is view.renderer)
+        images[method] = r.render(mesh, mat, state.camera(32, 32), lights, env=env).hdr
+    assert labels["auto"].startswith("env sky 0°") and "auto: fis" in labels["auto"]
+    assert labels["lobe"].endswith("lobe table") and "fis" in labels["fis"] and "taps" in labels["fis"]
+    assert np.abs(images["lobe"] - images["fis"]).max() > 0.01 * images["fis"].max()
 
 
 @pytest.mark.gpu
