@@ -1,6 +1,6 @@
 """The README's tour of the CLI runs as written: every line of its code block, in order,
 in a fresh folder beside the shared data (``view`` in a virtual X display, where it opens
-its window and runs until stopped)."""
+its window and runs until stopped); and so do the code blocks of its Python API section."""
 from __future__ import annotations
 
 import contextlib
@@ -30,6 +30,12 @@ def tour_lines() -> list:
         if line.startswith("brdfactor "):
             lines.append(line)
     return lines
+
+
+def api_blocks() -> list:
+    """The ``python`` code blocks of the README's "The Python API" section, in order."""
+    text = README.read_text("utf-8").split("## The Python API", 1)[1].split("\n## ", 1)[0]
+    return [part.split("```", 1)[0] for part in text.split("```python\n")[1:]]
 
 
 def test_the_tour_has_every_command():
@@ -69,3 +75,27 @@ def test_the_readme_tour_runs_as_written(tmp_path):
     for made in ("dirs.npz", "f.npz", "satin.bfac", "leather.bfac", "satin.png", "shader/wgsl", "shader/glsl",
                  "report/index.html", "batch", "bench-sources.json"):
         assert (work / made).exists(), made
+
+
+@pytest.mark.slow
+@pytest.mark.gpu
+def test_the_readme_python_api_runs_as_written(tmp_path):
+    """One script of the API blocks (the second uses the first's ``src`` and ``fac``), run in a
+    fresh folder beside the shared data: fitting, fit --auto, saving, rendering under a light
+    and an environment, the Monte Carlo reference and its figures."""
+    data = shared_root()
+    if not data.is_dir():
+        unavailable(f"shared data {data} is absent")
+    blocks = api_blocks()
+    assert len(blocks) == 2 and "fit_auto" in blocks[0] and "monte_carlo_image" in blocks[1]
+    (tmp_path / "shared").mkdir()
+    (tmp_path / "shared" / "data").symlink_to(data, target_is_directory=True)
+    work = tmp_path / "work"
+    work.mkdir()
+    script = "\n".join(blocks) + "\nprint('figures', image_figures(ref, rt.hdr, gb.mask, stderr=mc.stderr))\n"
+    (work / "api.py").write_text(script, "utf-8")
+    env = dict(os.environ, XDG_RUNTIME_DIR=os.environ.get("XDG_RUNTIME_DIR", str(tmp_path)))
+    r = subprocess.run([sys.executable, "api.py"], cwd=work, env=env, capture_output=True, text=True,
+                       timeout=LINE_TIMEOUT_S)
+    assert r.returncode == 0, f"{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
+    assert (work / "satin.bfac").is_file() and "'psnr'" in r.stdout

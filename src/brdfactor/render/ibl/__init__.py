@@ -24,6 +24,9 @@ Real-time shading under an environment (one pass, with the point lights):
 * :mod:`.sh`: nine-coefficient irradiance (Ramamoorthi & Hanrahan 2001).
 * :mod:`.lobes`, :mod:`.lobefit`: a material's lobes tabulated over the view direction,
   fitted from the factors (directional albedo, axis, spreads, layer).
+* :mod:`.fis`: filtered importance sampling (Křivánek & Colbert 2008) with the model's own
+  half-vector densities, for lobes no single prefiltered lobe holds (a sharp core with tails).
+* :mod:`.tables`: which of the two a material gets (``auto``: by a probe environment).
 * :mod:`.shading`, :mod:`.envgpu`: the WGSL of the environment term and its bind group;
   :mod:`.ggx`: the split-sum GGX baseline; :mod:`.compare`, :mod:`.study`: the Monte Carlo
   comparison and the measurements.
