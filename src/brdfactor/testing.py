@@ -94,6 +94,8 @@ TOL = {
     "env_fis_albedo": 1e-2,    # FIS taps under a white environment vs a fine quadrature of the albedo, 256 taps
                                # (measured 0.2 %: float16 weights and log2 solid angles, 32² tabulation)
     "env_fis_albedo_default": 0.08,  # the same with the default 32 taps (measured 2.2 %)
+    "env_fis_merge_db": 50.0,  # merged FIS taps against the same pattern unmerged, probe map (measured 58–74 dB on fits)
+    "env_fis_merged_share": 0.85,  # at most this share of a heavy-tailed lobe's 128 taps is left after merging
     "env_fis_gain_db": 3.0,    # FIS over the lobe table on a heavy-tailed 0.3° lobe under sky (measured 13 dB)
     "env_anisotropy_corr": 0.9,  # correlation of the anisotropy signal (image - image with tangents turned 90°)
                                  # real-time vs exact quadrature (satin, studio: measured 0.94 / 0.97 with 4 taps)

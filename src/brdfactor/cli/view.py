@@ -238,7 +238,7 @@ class ViewState:
 def table_label(table, method: str) -> str:
     """How a factored material is lit under the environment, for the window title:
     ``"auto: fis 128 taps"``, ``"lobe"``, ...: *method* asked for, and what it gave."""
-    got = f"fis {table.taps} taps" if table.method == "fis" else "lobe table"
+    got = f"fis {table.taps} taps (of {table.pattern})" if table.method == "fis" else "lobe table"
     return got if method == table.method else f"{method}: {got}"
 
 

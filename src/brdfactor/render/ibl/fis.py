@@ -39,6 +39,20 @@ largest valid weight (the shader drops those taps; the cap keeps them from bleed
 valid texels). Measured against the BRDF evaluated per tap (the aluminium, malachite and
 phenolic auto models, sphere, four maps): −0.0 to −1.1 dB at 32² (aluminium at 16²: −1.4 to −7 dB).
 
+**Merged taps.** Drawn from a sharp core, many taps fall within a fraction of the texel the
+top layer resolves and read the same texels (the `fit --auto` model of aluminium: 57 of 128 taps
+at the top layer, n = 2¹⁴). Taps within :data:`MERGE_SCALE` times the h-space radius of the
+sharper one's filter, :math:`\tfrac12\sqrt{1/n + \sigma_t^2}` (n at
+:math:`\omega_o\cdot h = \tfrac12`, clamped to the stack; :math:`\sigma_t` the RMS width of
+a texel; half the angle, as h turns half as far as the reflected direction), become one tap:
+:math:`\bar h \propto \sum_j \omega_{h,j} h_j`, :math:`\bar\omega_h = \sum_j \omega_{h,j}`,
+and its tabulated weight is the members' sum,
+:math:`\bar w(\omega_o) = \sum_j w_j(\omega_o)\,(\omega_o\cdot h_j)\cos\theta_j \,/\,
+((\omega_o\cdot\bar h)\cos\bar\theta)`. Measured (CPU twins against Monte Carlo, 128-tap
+patterns): aluminium's auto model 128 → 89 taps, 38.73 → 38.87 dB (sphere, royal_esplanade) and
+48.56 → 48.55 (Venus, sky); phenolic's 128 → 101, 42.76 → 42.83 (sphere, venice); malachite's
+128 → 125 (its lobes are broad); merged against unmerged images 58–74 dB.
+
 The GPU textures: one ``N x 1`` rgba16float row of :math:`(h_x, h_y, h_z, \log_2\omega_{h})`
 per tap (float16 keeps the small ω of sharp taps only as a logarithm; ``h`` is normalised
 after the read, on the GPU and in the CPU twin alike), and an ``N``-layer array of the
@@ -54,7 +68,7 @@ from ...errors import InputError
 from . import sh
 from .factored import FactoredSampler, reflect
 from .lobes import _bilinear, view_directions
-from .prefilter import lookup_layers
+from .prefilter import DEFAULT_HEIGHT, EXPONENTS, lookup_layers
 
 #: the default number of taps (the fewest :mod:`.tables` tries; against the exact lobe on the
 #: residual of royal_esplanade, aluminium auto fit: 16 taps 34.7 dB, 32 taps 35.9, 64 taps 36.0)
@@ -63,18 +77,24 @@ FIS_TAPS = 32
 FIS_VIEW_RES = 32
 #: the most taps: one texture-array layer each, and WebGPU guarantees 256 layers
 MAX_TAPS = 256
+#: taps closer than this many h-space filter radii are merged (module docstring; 0: none);
+#: against the unmerged taps: 1.0 lost nothing measurable, 2.0 up to 0.6 dB (aluminium)
+MERGE_SCALE = 1.0
 
 
 @dataclass
 class FISTable:
     """The taps of :func:`fit_fis_table` (module docstring): unit half vectors ``h (M, 3)``,
     ``log2_omega (M,)`` (:math:`\\log_2 (1 / (N p_h(h_j)))`) and the tabulated weights
-    ``weights (M, R, R, 3)`` over the view map, as the GPU reads them (float16); *M* ≤ *N*:
-    a failed sample of the pattern is no tap (it would add 0)."""
+    ``weights (M, R, R, 3)`` over the view map, as the GPU reads them (float16); *M* ≤ *N*
+    (``pattern``): a failed sample of the pattern is no tap (it would add 0), and taps that
+    read the same texels are merged."""
 
     h: np.ndarray
     log2_omega: np.ndarray
     weights: np.ndarray
+    #: the number of points of the pattern the taps came from (before failed ones dropped and merges)
+    pattern: int = 0
     method = "fis"
     planar = False
 
@@ -118,10 +138,12 @@ def hammersley(n: int) -> np.ndarray:
     return np.stack([(j.astype(np.float64) + 0.5) / n, rev], axis=1)
 
 
-def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RES) -> FISTable:
+def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RES,
+                  merge: float = MERGE_SCALE) -> FISTable:
     """The fixed taps of *material* (a factored model with at least one h factor): the
-    Hammersley pattern through its h densities' mixture, and their weights tabulated on a
-    ``view_res``² view map (module docstring)."""
+    Hammersley pattern of *taps* points through its h densities' mixture, taps that read the
+    same texels merged (:func:`merge_groups`, *merge* filter radii; 0: none), and their
+    weights tabulated on a ``view_res``² view map (module docstring)."""
     taps = int(taps)
     if not 1 <= taps <= MAX_TAPS or not 2 <= int(view_res) <= 128:
         raise InputError(f"filtered importance sampling needs 1..{MAX_TAPS} taps and a view map of 2..128 texels, "
@@ -149,25 +171,72 @@ def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RE
         raise InputError("every tap of the half-vector density failed (an empty texture?)")
     h = h[ok] / np.linalg.norm(h[ok], axis=1, keepdims=True)
     omega_h = 1.0 / (taps * p_h[ok])
-    return FISTable(h=h, log2_omega=np.log2(omega_h), weights=tap_weights(material, h, omega_h, int(view_res)))
+    groups = merge_groups(h, omega_h, merge)
+    weights = tap_weights(material, h, omega_h, int(view_res), groups)
+    h_bar = np.array([_mean_direction(h[g], omega_h[g]) for g in groups])
+    omega_bar = np.array([omega_h[g].sum() for g in groups])
+    return FISTable(h=h_bar, log2_omega=np.log2(omega_bar), weights=weights, pattern=taps)
 
 
-def tap_weights(material, h: np.ndarray, omega_h: np.ndarray, res: int) -> np.ndarray:
+def merge_groups(h: np.ndarray, omega_h: np.ndarray, scale: float = MERGE_SCALE) -> list:
+    """Taps that read the same texels, as index arrays (module docstring): sharpest first,
+    each unassigned tap gathers the unassigned ones within *scale* times its filter's
+    h-space radius. ``scale=0``: every tap alone."""
+    if not scale > 0:
+        return [np.array([j]) for j in range(h.shape[0])]
+    sigma_texel = (np.pi / DEFAULT_HEIGHT) / np.sqrt(12.0)
+    n = np.clip(2.0 * np.pi / (2.0 * omega_h) - 1.0, 1.0, EXPONENTS[-1])   # ωo·h = 1/2
+    radius = float(scale) * 0.5 * np.sqrt(1.0 / n + sigma_texel ** 2)
+    free = np.ones(h.shape[0], dtype=bool)
+    groups = []
+    for j in np.argsort(omega_h, kind="stable"):
+        if free[j]:
+            near = free & (h @ h[j] >= np.cos(radius[j]))
+            groups.append(np.flatnonzero(near))
+            free &= ~near
+    return groups
+
+
+def _mean_direction(h: np.ndarray, omega_h: np.ndarray) -> np.ndarray:
+    m = (h * omega_h[:, None]).sum(axis=0)
+    return m / np.linalg.norm(m)
+
+
+def tap_weights(material, h: np.ndarray, omega_h: np.ndarray, res: int, groups=None) -> np.ndarray:
     """``(M, res, res, 3)``: :math:`4\\omega_{h,j} (f(\\omega_j, \\omega_o) - k_d)` at the view
     map's texel centres, f at the horizon where ωj is below it, capped at the tap's largest
-    valid weight (module docstring)."""
+    valid weight (module docstring); with *groups* (:func:`merge_groups`), one weight per
+    group: the members' sum where the merged tap is valid."""
     wo = view_directions(res)[0]
     kd = _kd(material)
-    out = np.zeros((h.shape[0], wo.shape[0], 3))
-    for j, (hj, oj) in enumerate(zip(h, omega_h)):
-        oh = wo @ hj
-        wi = reflect(wo, np.broadcast_to(hj, wo.shape))
-        valid = (oh > 0) & (wi[:, 2] > 0)
-        wi[:, 2] = np.maximum(wi[:, 2], 1e-3)
-        wi /= np.linalg.norm(wi, axis=1, keepdims=True)
-        w = 4.0 * oj * np.maximum(material.eval(wi, wo, check=False) - kd[None, :], 0.0)
-        out[j] = np.minimum(w, w[valid].max(axis=0) if valid.any() else 0.0)
-    return out.reshape(h.shape[0], res, res, 3)
+    groups = [np.array([j]) for j in range(h.shape[0])] if groups is None else groups
+    out = np.zeros((len(groups), wo.shape[0], 3))
+    for k, g in enumerate(groups):
+        if len(g) == 1:
+            out[k] = _held_weight(material, wo, h[g[0]], omega_h[g[0]], kd)[0]
+            continue
+        w, valid, cos_bar = _held_weight(material, wo, _mean_direction(h[g], omega_h[g]), omega_h[g].sum(), kd)
+        total = np.zeros_like(w)
+        for j in g:
+            wj, vj, cj = _held_weight(material, wo, h[j], omega_h[j], kd)
+            total += wj * np.where(vj, cj, 0.0)[:, None]
+        use = valid & (cos_bar > 1e-4)
+        w[use] = total[use] / cos_bar[use, None]
+        out[k] = np.minimum(w, w[use].max(axis=0) if use.any() else 0.0)
+    return out.reshape(len(groups), res, res, 3)
+
+
+def _held_weight(material, wo: np.ndarray, hj: np.ndarray, oj: float, kd: np.ndarray) -> tuple:
+    """One tap over the views *wo*: its weight (f at the horizon where ωj is below it, capped
+    at the largest valid weight), where it is valid, and :math:`(\\omega_o\\cdot h)\\cos\\theta_j`."""
+    oh = wo @ hj
+    wi = reflect(wo, np.broadcast_to(hj, wo.shape))
+    valid = (oh > 0) & (wi[:, 2] > 0)
+    cos_ = np.maximum(oh, 0.0) * np.maximum(wi[:, 2], 0.0)
+    wi[:, 2] = np.maximum(wi[:, 2], 1e-3)
+    wi /= np.linalg.norm(wi, axis=1, keepdims=True)
+    w = 4.0 * oj * np.maximum(material.eval(wi, wo, check=False) - kd[None, :], 0.0)
+    return np.minimum(w, w[valid].max(axis=0) if valid.any() else 0.0), valid, cos_
 
 
 def _kd(material) -> np.ndarray:
@@ -199,4 +268,5 @@ def fis_gather(lighting, table: FISTable, frames, wo: np.ndarray, material) -> n
     return out
 
 
-__all__ = ["FISTable", "FIS_TAPS", "FIS_VIEW_RES", "fit_fis_table", "fis_gather", "hammersley", "tap_weights"]
+__all__ = ["FISTable", "FIS_TAPS", "FIS_VIEW_RES", "MERGE_SCALE", "fit_fis_table", "fis_gather", "hammersley",
+           "merge_groups", "tap_weights"]

@@ -321,7 +321,8 @@ def study_case(renderer, fac, exact, mesh, env: str, *, size: int = 96, guides=N
         case["targets"] = targets(case)
         return case
     case.update({"realtime_seconds_first_frame": t_rt,
-                 "table": {"method": table.method, "taps": table.taps, "planar": table.planar,
+                 "table": {"method": table.method, "taps": table.taps, "pattern": getattr(table, "pattern", None),
+                           "planar": table.planar,
                            "eccentricity": getattr(table, "eccentricity", None), "probe": getattr(table, "probe", None)},
                  "realtime_vs_mc": figures(mc_fac.radiance, rt, m, stderr=mc_fac.stderr),
                  "gpu_vs_cpu": image_figures(twin, rt, m)})

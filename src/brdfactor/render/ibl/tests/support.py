@@ -120,10 +120,11 @@ def chi2_test(sample, pdf, *, n: int = 400_000, res: int = CHI2_RES, ires: int =
     return (not fail) and p_value >= level and np.isfinite(p_value), p_value, "; ".join(msgs)
 
 
-def heavy_tailed_model():
-    """p(θ)·q(θh)·p(θ), q ∝ (1 + (θh/0.005)²)⁻² on a √θh map: a 0.3° core with tails out to
-    tens of degrees, as the 1-D fits of metals have; sharper than any lobe-table layer."""
+def heavy_tailed_model(floor: float = 1e-4):
+    """p(θ)·q(θh)·p(θ), q ∝ (1 + (θh/0.005)²)⁻² + *floor* on a √θh map: a 0.3° core with tails
+    out to tens of degrees, as the 1-D fits of metals have; sharper than any lobe-table layer
+    (with the default floor most of q's energy is in the tails; with 10⁻⁶, in the core)."""
     s = (np.arange(128) + 0.5) / 128
-    q = (1.0 / (1.0 + (0.5 * np.pi * s * s / 0.005) ** 2) ** 2 + 1e-4)[None, :, None].repeat(3, 2)
+    q = (1.0 / (1.0 + (0.5 * np.pi * s * s / 0.005) ** 2) ** 2 + floor)[None, :, None].repeat(3, 2)
     return FactoredBRDF([np.ones((1, 16, 3)), q], [0.9, 0.8, 0.7], "pqp", ["polar", "polar_sqrt"],
                         interpolation="log")

@@ -20,7 +20,7 @@ from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
 from brdfactor.render.ibl.montecarlo import shading_points
 from brdfactor.render.ibl.prefilter import convolve, phong_kernel, resample
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
-from brdfactor.render.ibl.tables import PROBE_TOLERANCE_DB, fit_env_table
+from brdfactor.render.ibl.tables import PROBE_TOLERANCE_DB, fit_env_table, probe_environment
 from brdfactor.render.reference import raytrace_sphere_gbuffer
 from brdfactor.render.scene import Camera, GBuffer
 from brdfactor.testing import TOL
@@ -147,13 +147,35 @@ def test_fis_taps_integrate_the_directional_albedo():
         np.testing.assert_allclose(got, ref, rtol=tol)
 
 
+def test_merged_fis_taps_read_what_their_members_read():
+    """Taps that read the same texels are merged: far fewer taps where a sharp core holds the
+    lobe's energy, some in broad tails (merged below the top layer), the same image either way
+    (the probe's discs, its views in random frames); merge=0 keeps every tap of the pattern."""
+    probe = prepare_environment(probe_environment())
+    wo = view_directions(8)[0]
+    q, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(wo.shape[0], 3, 3)))
+    frames = (q[:, :, 0], np.cross(q[:, :, 2], q[:, :, 0]), q[:, :, 2])
+    for floor, share in ((1e-6, TOL["env_fis_merged_share"]), (1e-4, 1.0)):   # core / tails hold the energy
+        model = heavy_tailed_model(floor=floor)
+        whole, merged = fit_fis_table(model, 128, merge=0), fit_fis_table(model, 128)
+        assert whole.taps == whole.pattern == merged.pattern == 128
+        assert merged.taps <= share * 128 and merged.taps < 128
+        # a merged tap covers its members' solid angle: the taps still partition the pattern's
+        np.testing.assert_allclose(np.exp2(merged.log2_omega).sum(), np.exp2(whole.log2_omega).sum(), rtol=1e-9)
+        a, b = (fis_gather(probe, t, frames, wo, model) for t in (whole, merged))
+        k = 1.0 / a.mean()
+        db = -10 * np.log10(np.mean((k * a / (1 + k * a) - k * b / (1 + k * b)) ** 2))
+        print(f"floor {floor:g}: {merged.taps} of 128 taps after merging; merged against whole: {db:.1f} dB")
+        assert db >= TOL["env_fis_merge_db"]
+
+
 def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic, satin):
     """FIS for the heavy-tailed sharp lobe, the lobe table for the satin's broad anisotropic
     one; the probe scores that decided are kept; explicit methods are obeyed; no h factor, no FIS."""
     sharp = fit_env_table(heavy_tailed_model())
     best = max(sharp.probe.values())
     assert isinstance(sharp, FISTable) and sharp.probe["lobe"] < best - PROBE_TOLERANCE_DB
-    assert sharp.probe[f"fis{sharp.taps}"] == best
+    assert sharp.probe[f"fis{sharp.pattern}"] == best and sharp.taps <= sharp.pattern
     broad = fit_env_table(satin)
     assert broad.method == "lobe" and broad.probe["lobe"] >= max(broad.probe.values()) - PROBE_TOLERANCE_DB
     assert fit_env_table(heavy_tailed_model(), method="lobe").method == "lobe"
