@@ -55,18 +55,20 @@ cores, modes interleaved frame by frame; ``sky``'s sun is one key light in every
   with 64, 42.8–46.5 (phenolic) with 128 (each with the BRDF evaluated per tap; the
   tabulated weights cost −0.0 to −1.1 dB). ``env_method="auto"`` (:mod:`.tables`) keeps the
   lobe table within 2 dB of the best FIS on a probe environment, else takes that FIS: in the
-  study, 128 taps for the three auto models (35.2–48.4 dB, both meshes) and for the pqp32 fits
+  study, 128-point patterns for the three auto models (35.1–48.4 dB, both meshes; merged to 89,
+  101 and 125 taps, session 11) and for the pqp32 fits
   of aluminium and malachite, the lobe table for the satin and phenolic's pqp32.
 
-The default is the cheapest variant that meets the error target (≥ 35 dB against Monte
-Carlo of the same model) everywhere; its speed is at the ``fps_env_factored ≥ 0.8
-fps_env_ggx`` target within the ±3 % run-to-run noise of this shared machine, not clear of
-it: the sun as an exact key light costs the factored BRDF its own point-light lookups,
-where GGX's is arithmetic. Tables on the GPU: prefiltered
+The default, ``env_method="auto"``, is the lobe table wherever the probe finds it within 2 dB
+of FIS (0.86–0.87 × ``fps_env_ggx`` for a pqp fit, at the target within this shared machine's
+run-to-run noise; 0.60–0.76 for the multi-term `fit --auto` models, whose key light costs
+their own point-light lookups where GGX's is arithmetic) and FIS where it is not: the sharp
+metals, at 0.04–0.06 × on lavapipe (two lookups a tap; session 11's merged taps 1.3 × faster
+than session 10's). ``env_method="lobe"`` keeps the lobe table's speed at its error. Tables on the GPU: prefiltered
 layers 3.9 MB (15 × 128 × 256 rgba16float, 2.8 MB before the four FIS layers; GGX's 2.0 MB, 8 layers, + 8 KB DFG table), lobe
 table 4–8 KB per material, SH 144 B, 32 B per key light.
 
-**Factored vs exact** (both Monte Carlo): satin 38.1–41.8 dB under the environments against
+**Factored vs exact** (both Monte Carlo; pqp32 fits, session 7): satin 38.1–41.8 dB under the environments against
 39.1–39.9 under the render command's three lights; phenolic 27.1–32.5 against 31.9–33.1;
 aluminium 17.4–21.0 against 28.6–29.4; malachite 21.1–25.1 against 21.4. An environment reflected in a glossy surface shows
 the specular error of a 32² fit that point lights hide (the exact metal's Monte Carlo is

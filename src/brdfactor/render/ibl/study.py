@@ -244,7 +244,9 @@ def _realtime_met(fig: dict | None) -> bool | None:
 def targets(case: dict) -> dict:
     """The two targets of one case: ``realtime_ge_35db`` (:func:`_realtime_met`), and
     ``env_gap_db`` = env − point-light PSNR of factored vs exact (the env figure
-    noise-corrected), ``env_within_1db`` = ``|gap| ≤ 1``; None where a figure is missing or
+    noise-corrected), ``env_within_1db`` = ``|gap| ≤ 1`` (the issue's words) and
+    ``env_no_worse_1db`` = ``gap ≥ −1`` (the environments show no more factorization error
+    than the point lights, give or take 1 dB); None where a figure is missing or
     noise-limited (the target cannot be judged)."""
     rt = case.get("realtime_vs_mc")
     env = _psnr_for_target(case["factored_vs_exact_env"])
@@ -252,7 +254,8 @@ def targets(case: dict) -> dict:
     gap = None if env is None else env - pts
     return {"realtime_db": None if rt is None else _psnr_for_target(rt), "realtime_ge_35db": _realtime_met(rt),
             "env_db": env, "points_db": pts, "env_gap_db": gap,
-            "env_within_1db": None if gap is None else bool(abs(gap) <= TARGET_GAP_DB)}
+            "env_within_1db": None if gap is None else bool(abs(gap) <= TARGET_GAP_DB),
+            "env_no_worse_1db": None if gap is None else bool(gap >= -TARGET_GAP_DB)}
 
 
 #: the exact reference's sampler options: a guide, or ``best`` (:func:`choose_guide` among all)
@@ -442,7 +445,8 @@ def _rt_cells(case: dict) -> list:
     rt = case.get("realtime_vs_mc")
     if rt is None:
         return ["not rendered", "–", _yes(None, "shader")]
-    method = (case.get("table") or {}).get("method", "lobe")
+    table = case.get("table") or {}
+    method = table.get("method", "lobe") + (f" {table['taps']}" if table.get("method") == "fis" else "")
     return [f"{rt['psnr']:.1f} ({rt['psnr_noise_ceiling']:.1f}) {method}", f"{rt['flip']:.3f}",
             _yes(case["targets"]["realtime_ge_35db"])]
 
@@ -477,17 +481,20 @@ def verdicts(cases: dict) -> dict:
     out = {}
     for key, c in cases.items():
         name, model = key.split("/")[:2]
-        v = out.setdefault(f"{name}/{model}", {"realtime": [0, 0, 0], "env": [0, 0, 0]})
-        for what, flag in (("realtime", c["targets"]["realtime_ge_35db"]), ("env", c["targets"]["env_within_1db"])):
+        v = out.setdefault(f"{name}/{model}", {"realtime": [0, 0, 0], "env": [0, 0, 0], "env_no_worse": [0, 0, 0]})
+        t = targets(c)
+        for what, flag in (("realtime", t["realtime_ge_35db"]), ("env", t["env_within_1db"]),
+                           ("env_no_worse", t["env_no_worse_1db"])):
             v[what][0 if flag is True else 1 if flag is False else 2] += 1
     return out
 
 
 def _verdict_lines(cases: dict) -> list:
-    lines = ["| material / model | RT ≥ 35 dB: met / not / n/a | env within 1 dB of points: met / not / n/a |",
-             "|---|---|---|"]
+    lines = ["| material / model | RT ≥ 35 dB: met / not / n/a | env within 1 dB of points: met / not / n/a "
+             "| env no worse than points − 1 dB: met / not / n/a |", "|---|---|---|---|"]
     for key, v in verdicts(cases).items():
-        lines.append(f"| {key} | {' / '.join(map(str, v['realtime']))} | {' / '.join(map(str, v['env']))} |")
+        cells = (" / ".join(map(str, v[k])) for k in ("realtime", "env", "env_no_worse"))
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
     return lines
 
 

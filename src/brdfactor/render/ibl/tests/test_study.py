@@ -80,6 +80,7 @@ def test_study_models_cache_and_summary(tmp_path, quick_models, renderer):
     assert "### Model `auto`" in md and md.count("| satin | sphere | sky |") == 2
     v = study.verdicts(res["cases"])
     assert sorted(v) == ["satin/auto", "satin/pqp32"] and sum(v["satin/auto"]["env"]) == 1
+    assert sum(v["satin/auto"]["env_no_worse"]) == 1 and "env no worse than points" in md
 
 
 def test_study_best_sampler_and_variants(tmp_path, quick_models, renderer):
@@ -153,7 +154,10 @@ def test_targets_judge_noise_corrected_figures():
     t = case(40.0, 60.0, 30.0, 60.0, 30.5)
     assert t["realtime_ge_35db"] and t["env_within_1db"] and t["env_gap_db"] == pytest.approx(-0.5, abs=0.01)
     t = case(34.0, 36.0, 20.0, 60.0, 30.0)       # RT noise-limited below 35; env 10 dB worse
-    assert t["realtime_ge_35db"] is None and t["env_within_1db"] is False
+    assert t["realtime_ge_35db"] is None and t["env_within_1db"] is False and t["env_no_worse_1db"] is False
+    t = case(40.0, 60.0, 35.0, 60.0, 30.0)       # env 5 dB better than the point lights
+    assert t["env_within_1db"] is False and t["env_no_worse_1db"] is True
     t = case(36.0, 37.0, 29.0, 30.0, 29.0)       # RT over 35 even with the noise; env noise-limited
     assert t["realtime_ge_35db"] is True and t["env_within_1db"] is None and t["env_gap_db"] is None
+    assert t["env_no_worse_1db"] is None
     assert case(30.0, 60.0, 30.0, 60.0, 30.0)["realtime_ge_35db"] is False
