@@ -105,7 +105,7 @@ def register(sub):
                    help="light by an environment map (.hdr/.exr/.pfm) or a built-in; repeatable, 'e' switches")
     p.add_argument("--env-method", default="auto", metavar="|".join(ENV_METHODS),
                    help="a factored BRDF's environment table at start (as brdfactor render; 'm' switches; "
-                        "'lobe' is the fastest: FIS reads up to 256 textures a pixel)")
+                        "'lobe' is the fastest: FIS reads two textures a tap, up to 256 taps)")
     p.add_argument("--frames", type=int, default=0, metavar="N",
                    help=f"draw N frames, then exit (0: run until closed; at most {MAX_FRAMES:,})")
     p.add_argument("-o", "--out", "--screenshot", dest="screenshot", metavar="OUT.png",
@@ -237,7 +237,8 @@ class ViewState:
 
 def table_label(table, method: str) -> str:
     """How a factored material is lit under the environment, for the window title:
-    ``"auto: fis 128 taps"``, ``"lobe"``, ...: *method* asked for, and what it gave."""
+    ``"auto: fis 89 taps (of 128)"``, ``"lobe table"``, ...: *method* asked for, and what it gave
+    (FIS: its taps after merging, of the pattern's points)."""
     got = f"fis {table.taps} taps (of {table.pattern})" if table.method == "fis" else "lobe table"
     return got if method == table.method else f"{method}: {got}"
 
