@@ -12,7 +12,8 @@ r"""The real-time table of a factored material under an environment: a lobe tabl
     among :data:`FIS_TAP_CHOICES`, as for ``"auto"``);
 ``"auto"`` (the default)
     the lobe table when its score on a *probe* is within :data:`PROBE_TOLERANCE_DB` of the best
-    of FIS with 32, 64 or 128 taps, else the best of those (:func:`probe_scores`): the PSNR,
+    of FIS with 32, 64 or 128 taps, else the best of those (ties within :data:`PROBE_TIE_DB` to
+    the most taps; :func:`probe_scores`): the PSNR,
     tone-mapped, of the real-time estimate against the exact lighting integral at
     :data:`PROBE_CONFIGS` view directions in random shading frames under
     :func:`probe_environment`. A model without an h factor has no FIS.
@@ -52,6 +53,12 @@ FIS_TAP_CHOICES = (32, 64, 128)
 #: ``"auto"`` keeps the lobe table within this of the best probe score (dB); beyond it, FIS
 #: with the best score (with tabulated weights a tap costs two lookups: quality first)
 PROBE_TOLERANCE_DB = 2.0
+#: FIS tap counts whose probe scores are within this (dB) of the best count as tied, and the
+#: tie goes to the most taps: FIS is consistent, more taps never err more in expectation, while
+#: the probe's own reference can rank close counts wrongly (RGL chm_mint's auto model: 64 taps
+#: 25.0 dB, 128 taps 24.7 on the probe; against Monte Carlo, sphere under royal_esplanade,
+#: 32.5 and 34.9 dB)
+PROBE_TIE_DB = 0.5
 #: view directions of the probe (the texel centres of an 8 x 8 view map), each in a random frame
 PROBE_CONFIGS = 64
 #: discs of the probe environment, their radii (degrees), its rows, and the seed
@@ -139,7 +146,9 @@ def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | Non
     if "lobe" in scores and scores["lobe"] >= best - PROBE_TOLERANCE_DB:
         name = "lobe"   # the cheapest, and close enough
     else:
-        name = max((k for k in candidates if k != "lobe"), key=scores.get)
+        fis = [k for k in candidates if k != "lobe"]
+        top = max(scores[k] for k in fis)
+        name = max((k for k in fis if scores[k] >= top - PROBE_TIE_DB), key=lambda k: candidates[k].pattern)
     chosen = candidates[name]
     chosen.probe = scores
     return chosen

@@ -190,6 +190,23 @@ def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic, satin
         fit_env_table(isotropic, method="sampled")
 
 
+def test_auto_choice_rule_ties_go_to_more_taps(monkeypatch):
+    """The rule on given probe scores: the lobe table within the tolerance of the best; else the
+    best FIS, tap counts within the tie margin counting as tied and going to the most taps."""
+    from brdfactor.render.ibl import tables
+
+    def choice(scores):
+        monkeypatch.setattr(tables, "probe_scores", lambda material, candidates: dict(scores))
+        t = tables.fit_env_table(heavy_tailed_model())
+        return "lobe" if t.method == "lobe" else f"fis{t.pattern}"
+
+    tie = tables.PROBE_TIE_DB
+    assert choice({"lobe": 30.0, "fis32": 31.0, "fis64": 31.5, "fis128": 30.9}) == "lobe"
+    assert choice({"lobe": 20.0, "fis32": 25.0, "fis64": 25.0 + 0.6 * tie, "fis128": 25.0}) == "fis128"
+    assert choice({"lobe": 20.0, "fis32": 25.0, "fis64": 25.0 + 2.0 * tie, "fis128": 25.0}) == "fis64"
+    assert choice({"lobe": 20.0, "fis32": 30.0, "fis64": 25.0, "fis128": 25.0}) == "fis32"
+
+
 @pytest.mark.slow
 def test_fis_holds_a_heavy_tailed_lobe_that_the_lobe_table_cannot():
     """Against Monte Carlo of the same model under sky: the lobe table blurs the 0.3° core
