@@ -42,6 +42,9 @@ TOL = {
     "scattered_interp": 1e-12,  # scattered interpolant at its own samples / swapped pairs
     "mc_mean": 5e-3,           # Monte Carlo means of smooth integrands over 4e5 pairs (relative; ~5 sigma)
     "planted_fit": 1e-3,       # relative RMS of recovering planted factors
+    "dark_region_share": 0.4,  # share of a dark region's zeros voted dark, 30,000 uniform pairs (the rest at its rim; measured 0.48)
+    "dark_share": 25.0,        # red/green of a fit in a highlight whose red zeros are fitted dark, in DARK_REL (measured 16.7 at 16², λ default)
+    "dark_vs_mask": 5.0,       # ... and how much lower than the masked fit's there (measured 7.0)
     "planted_sum": 5e-3,       # log RMSE of recovering a planted kd + sum of products (LM from the residual start)
     "lm_gradient": 1e-6,       # sumfit normal-equation gradient vs central differences (relative to its largest)
     "lookup_exact": 1e-12,     # FactoredBRDF.eval vs an independent GPU-lookup reimplementation (relative)

@@ -33,8 +33,18 @@ Weights (per sample, normalised to mean 1)
 Invalid values (zero, negative, NaN, or ``SampleSet.valid`` False) are masked per
 channel (``invalid="mask"``: weight 0 in that channel only) or, with
 ``invalid="floor"``, replaced by :data:`FLOOR_REL` × the channel's median valid value.
-Rows invalid in every channel are dropped before the fit (they carry no data);
-:attr:`FitData.counts` counts NaN, negative and zero values and the total.
+``invalid="dark"`` (the default) masks them too, except a zero beside a positive channel of
+the same pair inside a dark region (most of its nearest pairs zero in that channel too,
+:data:`DARK_QUORUM`; scattered zeros among small positive values are clipped noise, and stay
+masked): that is a measured dark value (a coloured highlight whose other channels were
+clipped at 0 in the conversion to RGB: RGL's chm_mint has red = 0 within 5° of the specular
+peak, 9 % of mixed pairs), fitted as :data:`DARK_REL` × the pair's brightest channel. Masked,
+those zeros left the red texels of that highlight to smoothness alone: the `fit --auto` model's
+red was 50 × the source's cos-weighted mean within θh < 10° and the sphere came out pink
+(against the exact BRDF under venice_sunset: 13.0 dB masked, 33.6 dark; under the render
+command's three lights 25.7 and 30.1 dB). Rows invalid in every channel are dropped before the
+fit (they carry no data); :attr:`FitData.counts` counts NaN, negative and zero values and the
+total (and ``dark``: the zeros fitted as dark).
 """
 from __future__ import annotations
 
@@ -51,6 +61,15 @@ from .system import Samples
 
 #: floor of ``invalid="floor"``, relative to the channel's median valid value
 FLOOR_REL = 1e-3
+#: ``invalid="dark"``: a zero beside a positive channel is fitted as this × the pair's brightest
+#: channel (1 %: invisible next to it, and near the values beside the zeros: a smooth target for the
+#: log-space fit; 10⁻³ cost chm_mint 0.08 more held-out log RMSE, 3·10⁻² a dB of sphere PSNR)
+DARK_REL = 1e-2
+#: ... when at least this share of its DARK_NEIGHBOURS nearest pairs are zero in that channel too:
+#: a dark region, not clipped noise amid small positive values (RGL malachite's red: 10–40 % zeros
+#: at θh 5–40° among positive reds of their level; fitted dark too, they conflicted with those and
+#: a pqpd+hd fit's red peak overshot 5–15 ×)
+DARK_QUORUM, DARK_NEIGHBOURS = 0.75, 8
 #: isotropic measured sets are repeated with rotations up to this many rows
 ROTATE_ROWS = 20_000
 
@@ -228,6 +247,29 @@ def _floor_invalid(name, f, valid, counts):
     return np.where(valid, f, floor), np.ones_like(valid)
 
 
+def _dark_zeros(wi, wo, f, valid, counts):
+    """``invalid="dark"``: a zero beside a valid channel of its pair, in a dark region (at least
+    :data:`DARK_QUORUM` of its :data:`DARK_NEIGHBOURS` nearest pairs in the (ωi, ωo) embedding
+    are zero in that channel too) -> DARK_REL × the pair's brightest valid channel (module
+    docstring); everything else as masked (readers mark missing values NaN or negative, as
+    MERL's -1)."""
+    top = np.where(valid, f, 0.0).max(axis=1)
+    dark = (f == 0) & (top[:, None] > 0)
+    if dark.any() and len(f) > DARK_NEIGHBOURS:
+        from scipy.spatial import cKDTree  # lazily: scipy.spatial costs 0.15 s to import
+
+        x = np.concatenate([wi, wo], axis=1)
+        tree = cKDTree(x)
+        for ch in range(f.shape[1]):
+            rows = np.flatnonzero(dark[:, ch])
+            if rows.size:
+                _, nb = tree.query(x[rows], k=DARK_NEIGHBOURS + 1)
+                lone = np.mean(f[nb[:, 1:], ch] == 0, axis=1) < DARK_QUORUM
+                dark[rows[lone], ch] = False
+    counts["dark"] = int(np.count_nonzero(dark))
+    return np.where(dark, DARK_REL * top[:, None], f), valid | dark
+
+
 def _values(name, ss, invalid):
     """Values, validity mask and counts of *ss*, invalid values floored or masked."""
     f = np.asarray(ss.f, dtype=np.float64)
@@ -240,6 +282,9 @@ def _values(name, ss, invalid):
         raise FitError(f"{name}: no valid sample (all {len(ss)} values are zero, negative or NaN)")
     if invalid == "floor":
         f, valid = _floor_invalid(name, f, valid, counts)
+    elif invalid == "dark":
+        f, valid = _dark_zeros(np.asarray(ss.wi, dtype=np.float64), np.asarray(ss.wo, dtype=np.float64), f, valid,
+                               counts)
     for ch in range(3):
         if not valid[:, ch].any():
             raise FitError(f"{name}: channel {'RGB'[ch]} has no valid value "

@@ -43,7 +43,8 @@ class FitReport:
     rows, rotation_copies : int
     invalid_counts : dict
         ``samples``, ``nan``, ``negative``, ``zero``, ``invalid_total``,
-        ``invalid_per_channel`` (and ``floored``, ``floor`` with ``invalid="floor"``).
+        ``invalid_per_channel`` (and ``floored``, ``floor`` with ``invalid="floor"``; ``dark`` with
+        ``invalid="dark"``: the zeros fitted as dark).
     errors : dict
         ``fit`` (float and ``8bit`` metrics on the fit samples) and ``validation``
         (fresh pairs or held-out samples, with its ``kind``), see :mod:`.metrics`.

@@ -175,6 +175,41 @@ def test_floor_replaces_invalid_values():
     assert c["floor"][1] == pytest.approx(1e-3 * np.median(f[100:, 1]))
 
 
+def test_zeros_beside_a_lit_channel_are_fitted_dark():
+    """A highlight whose red was clipped to 0 near its peak (as RGL's chm_mint): by default each
+    such zero is fitted as DARK_REL x the pair's brightest channel, so the fit's red stays that
+    small there, where masking leaves it to smoothness (which carries the colour of the rim in);
+    negative and NaN values stay masked."""
+    from brdfactor.factor.data import DARK_REL
+
+    def peak(wi, wo):
+        h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
+        return np.degrees(np.arccos(np.clip(h[:, 2], -1, 1))) < 12.0
+
+    ss = _sampleset(30000)
+    f = ss.f.copy()
+    f[peak(ss.wi, ss.wo), 0] = 0.0
+    f[:50, 1] = -1.0
+    data = SampleSet(ss.wi, ss.wo, f)
+    dark, masked = (fit(data, resolution=16, invalid=how, **FAST) for how in ("dark", "mask"))
+    c = dark.meta["invalid_counts"]
+    scattered = f.copy()
+    scattered[1::13, 2] = 0.0   # clipped noise, zeros among positive blues: masked, not dark
+    noisy = fit(SampleSet(ss.wi, ss.wo, scattered), resolution=8, **FAST).meta["invalid_counts"]
+    assert noisy["zero"] > c["zero"] and noisy["dark"] == c["dark"]
+    zeros = np.count_nonzero(f == 0)   # one region: most are inside it (the rest, at its rim, masked)
+    assert dark.meta["invalid"] == "dark" and TOL["dark_region_share"] * zeros <= c["dark"] <= zeros
+    assert c["invalid_per_channel"][1] == 50                   # the negative greens: masked
+    wi, wo = sample_pairs(40000, seed=3)
+    h = (wi + wo) / np.linalg.norm(wi + wo, axis=1, keepdims=True)
+    core = np.degrees(np.arccos(np.clip(h[:, 2], -1, 1))) < 6.0
+    red_share = {k: np.median(m.eval(wi[core], wo[core])[:, 0] / m.eval(wi[core], wo[core])[:, 1])
+                 for k, m in (("dark", dark), ("mask", masked))}
+    print(red_share, c["dark"], zeros)
+    assert red_share["dark"] <= TOL["dark_share"] * DARK_REL
+    assert red_share["mask"] >= TOL["dark_vs_mask"] * red_share["dark"]
+
+
 @pytest.mark.parametrize("values, what", [
     (np.zeros((50, 3)), "no valid sample"),
     (np.full((50, 3), np.nan), "no valid sample"),

@@ -57,7 +57,7 @@ BAD_NAMES = {
     "map shrink": (["--map", "parabolic:shrink=2"], "shrink"),
     "solver": (["--solver", "cg"], "valid choices: fast"),
     "weights": (["--weights", "area"], "valid choices: cosine"),
-    "invalid": (["--invalid", "drop"], "valid choices: floor, mask"),
+    "invalid": (["--invalid", "drop"], "valid choices: dark, floor, mask"),
     "interpolation": (["--interpolation", "cubic"], "valid choices: linear, log"),
     "layout in a sum": (["--layout", "pqp+pqx"], "valid choices: hd, pp, pqp"),
     "layout sum of four": (["--layout", "pp+pp+pp+pp"], "at most 3 terms"),
