@@ -36,7 +36,7 @@ PAIRS = ("uniform", "mixed")
 #: per-sample weights (:mod:`brdfactor.factor.data`)
 WEIGHTS = ("uniform", "solid-angle", "cosine")
 #: treatment of zero, negative and NaN values (:mod:`brdfactor.factor.data`)
-INVALID = ("dark", "mask", "floor")
+INVALID = ("mask", "dark", "floor")
 #: largest texture side a fit accepts (a 1024² map is 1M unknowns: far beyond a dense solve,
 #: and 30× the resolution of the 2001 paper's maps)
 MAX_RESOLUTION = 1024
@@ -156,10 +156,10 @@ class FitConfig:
         Report K-fold cross-validated errors (and K of ``lam="auto"``; default 5).
     seed : int >= 0
         Seeds sampling, rotations and folds: the same seed gives the same bytes.
-    invalid : {"dark", "mask", "floor"}
-        Zero, negative and NaN values (:mod:`brdfactor.factor.data`): masked, except zeros
-        beside a positive channel, fitted as dark (``"dark"``, the default); all masked; or
-        all floored.
+    invalid : {"mask", "dark", "floor"}
+        Zero, negative and NaN values (:mod:`brdfactor.factor.data`): all masked (the
+        default); masked except zeros beside a positive channel inside a dark region, fitted
+        as dark (``"dark"``); or all floored.
     validation : int >= 0
         Fresh random pairs for the validation errors (0: none).
     rotate : bool
@@ -206,9 +206,10 @@ class FitConfig:
     cv: int | None = field(default=None, metadata=_opt("report K-fold cross-validation errors", metavar="K",
                                                                     parse=parse_int))
     seed: int = field(default=0, metadata=_opt("random seed (same seed, same output)", parse=parse_int))
-    invalid: str = field(default="dark", metadata=_opt(
-        "zero, negative and NaN values: masked, except a zero beside a positive channel, fitted as dark "
-        "(dark, the default); all masked (mask); all floored (floor)", choices=lambda: INVALID))
+    invalid: str = field(default="mask", metadata=_opt(
+        "zero, negative and NaN values: all masked (mask, the default); masked except zeros beside a "
+        "positive channel in a dark region, fitted as dark (dark: RGL's clipped colour channels); all "
+        "floored (floor)", choices=lambda: INVALID))
     validation: int = field(default=100_000, metadata=_opt(
         "fresh random pairs for the validation error (0: none)", metavar="N", parse=parse_int))
     rotate: bool = field(default=True, metadata=_opt("rotational augmentation of isotropic data", cli=False))

@@ -31,20 +31,24 @@ Weights (per sample, normalised to mean 1)
 ``cosine``       cosθi·cosθo (the weight a rendered pixel gives the error).
 
 Invalid values (zero, negative, NaN, or ``SampleSet.valid`` False) are masked per
-channel (``invalid="mask"``: weight 0 in that channel only) or, with
+channel (``invalid="mask"``, the default: weight 0 in that channel only) or, with
 ``invalid="floor"``, replaced by :data:`FLOOR_REL` × the channel's median valid value.
-``invalid="dark"`` (the default) masks them too, except a zero beside a positive channel of
-the same pair inside a dark region (most of its nearest pairs zero in that channel too,
-:data:`DARK_QUORUM`; scattered zeros among small positive values are clipped noise, and stay
-masked): that is a measured dark value (a coloured highlight whose other channels were
-clipped at 0 in the conversion to RGB: RGL's chm_mint has red = 0 within 5° of the specular
-peak, 9 % of mixed pairs), fitted as :data:`DARK_REL` × the pair's brightest channel. Masked,
-those zeros left the red texels of that highlight to smoothness alone: the `fit --auto` model's
-red was 50 × the source's cos-weighted mean within θh < 10° and the sphere came out pink
-(against the exact BRDF under venice_sunset: 13.0 dB masked, 33.6 dark; under the render
-command's three lights 25.7 and 30.1 dB). Rows invalid in every channel are dropped before the
-fit (they carry no data); :attr:`FitData.counts` counts NaN, negative and zero values and the
-total (and ``dark``: the zeros fitted as dark).
+``invalid="dark"`` masks them too, except a zero beside a positive channel of the same pair
+inside a dark region (most of its nearest pairs zero in that channel too, :data:`DARK_QUORUM`;
+scattered zeros among small positive values are clipped noise, and stay masked): that is taken
+for a measured dark value (a coloured highlight whose other channels were clipped at 0 in the
+conversion to RGB: RGL's chm_mint has red = 0 within 5° of the specular peak, 9 % of mixed
+pairs) and fitted as :data:`DARK_REL` × the pair's brightest channel. Masked, those zeros leave
+the red texels of that highlight to smoothness alone: the `fit --auto` model's red is 50 × the
+source's cos-weighted mean within θh < 10° and the sphere comes out pink. Measured with
+``fit --auto`` (``brdfactor batch``, 256² sphere under three lights, each against ``mask``):
+chm_mint 25.4 → 33.1 dB (and against the exact BRDF under venice_sunset, both by Monte Carlo,
+48² sphere: 13.0 → 34.7 dB), malachite 29.5 → 30.6, irid_flake 31.9 → 30.1, the other four RGL
+materials within ±0.25 dB; validation log RMSE (over the positive values only) +0.00 to +0.03. On Neural-BRDF
+black-obsidian, whose network clamps dark channels to 0 over large regions, 46.7 → 36.1 dB:
+so ``mask`` stays the default. Rows invalid in every channel are dropped before the fit (they
+carry no data); :attr:`FitData.counts` counts NaN, negative and zero values and the total (and
+``dark``: the zeros fitted as dark).
 """
 from __future__ import annotations
 

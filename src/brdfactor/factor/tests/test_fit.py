@@ -176,10 +176,11 @@ def test_floor_replaces_invalid_values():
 
 
 def test_zeros_beside_a_lit_channel_are_fitted_dark():
-    """A highlight whose red was clipped to 0 near its peak (as RGL's chm_mint): by default each
-    such zero is fitted as DARK_REL x the pair's brightest channel, so the fit's red stays that
-    small there, where masking leaves it to smoothness (which carries the colour of the rim in);
-    negative and NaN values stay masked."""
+    """A highlight whose red was clipped to 0 near its peak (as RGL's chm_mint): with
+    invalid="dark" each such zero inside the dark region is fitted as DARK_REL x the pair's
+    brightest channel, so the fit's red stays small there, where masking (the default) leaves it
+    to smoothness, which carries the colour of the rim in; scattered zeros and negative values
+    stay masked."""
     from brdfactor.factor.data import DARK_REL
 
     def peak(wi, wo):
@@ -195,7 +196,7 @@ def test_zeros_beside_a_lit_channel_are_fitted_dark():
     c = dark.meta["invalid_counts"]
     scattered = f.copy()
     scattered[1::13, 2] = 0.0   # clipped noise, zeros among positive blues: masked, not dark
-    noisy = fit(SampleSet(ss.wi, ss.wo, scattered), resolution=8, **FAST).meta["invalid_counts"]
+    noisy = fit(SampleSet(ss.wi, ss.wo, scattered), resolution=8, invalid="dark", **FAST).meta["invalid_counts"]
     assert noisy["zero"] > c["zero"] and noisy["dark"] == c["dark"]
     zeros = np.count_nonzero(f == 0)   # one region: most are inside it (the rest, at its rim, masked)
     assert dark.meta["invalid"] == "dark" and TOL["dark_region_share"] * zeros <= c["dark"] <= zeros
@@ -206,6 +207,7 @@ def test_zeros_beside_a_lit_channel_are_fitted_dark():
     red_share = {k: np.median(m.eval(wi[core], wo[core])[:, 0] / m.eval(wi[core], wo[core])[:, 1])
                  for k, m in (("dark", dark), ("mask", masked))}
     print(red_share, c["dark"], zeros)
+    assert "dark" not in fit(data, resolution=8, **FAST).meta["invalid_counts"]   # mask: the default
     assert red_share["dark"] <= TOL["dark_share"] * DARK_REL
     assert red_share["mask"] >= TOL["dark_vs_mask"] * red_share["dark"]
 
