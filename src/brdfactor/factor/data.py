@@ -251,7 +251,7 @@ def _floor_invalid(name, f, valid, counts):
     return np.where(valid, f, floor), np.ones_like(valid)
 
 
-def _dark_zeros(wi, wo, f, valid, counts):
+def _dark_zeros(ss, f, valid, counts):
     """``invalid="dark"``: a zero beside a valid channel of its pair, in a dark region (at least
     :data:`DARK_QUORUM` of its :data:`DARK_NEIGHBOURS` nearest pairs in the (ωi, ωo) embedding
     are zero in that channel too) -> DARK_REL × the pair's brightest valid channel (module
@@ -262,7 +262,7 @@ def _dark_zeros(wi, wo, f, valid, counts):
     if dark.any() and len(f) > DARK_NEIGHBOURS:
         from scipy.spatial import cKDTree  # lazily: scipy.spatial costs 0.15 s to import
 
-        x = np.concatenate([wi, wo], axis=1)
+        x = np.concatenate([np.asarray(ss.wi, dtype=np.float64), np.asarray(ss.wo, dtype=np.float64)], axis=1)
         tree = cKDTree(x)
         for ch in range(f.shape[1]):
             rows = np.flatnonzero(dark[:, ch])
@@ -287,8 +287,7 @@ def _values(name, ss, invalid):
     if invalid == "floor":
         f, valid = _floor_invalid(name, f, valid, counts)
     elif invalid == "dark":
-        f, valid = _dark_zeros(np.asarray(ss.wi, dtype=np.float64), np.asarray(ss.wo, dtype=np.float64), f, valid,
-                               counts)
+        f, valid = _dark_zeros(ss, f, valid, counts)
     for ch in range(3):
         if not valid[:, ch].any():
             raise FitError(f"{name}: channel {'RGB'[ch]} has no valid value "

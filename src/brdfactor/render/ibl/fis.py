@@ -173,8 +173,7 @@ def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RE
     omega_h = 1.0 / (taps * p_h[ok])
     groups = merge_groups(h, omega_h, merge)
     weights = tap_weights(material, h, omega_h, int(view_res), groups)
-    h_bar = np.array([_mean_direction(h[g], omega_h[g]) for g in groups])
-    omega_bar = np.array([omega_h[g].sum() for g in groups])
+    h_bar, omega_bar = (np.array(x) for x in zip(*(_merged(h, omega_h, g) for g in groups)))
     return FISTable(h=h_bar, log2_omega=np.log2(omega_bar), weights=weights, pattern=taps)
 
 
@@ -197,9 +196,10 @@ def merge_groups(h: np.ndarray, omega_h: np.ndarray, scale: float = MERGE_SCALE)
     return groups
 
 
-def _mean_direction(h: np.ndarray, omega_h: np.ndarray) -> np.ndarray:
-    m = (h * omega_h[:, None]).sum(axis=0)
-    return m / np.linalg.norm(m)
+def _merged(h: np.ndarray, omega_h: np.ndarray, g: np.ndarray) -> tuple:
+    """The tap of group *g*: its ω-weighted mean half vector and summed solid angle."""
+    m = (h[g] * omega_h[g, None]).sum(axis=0)
+    return m / np.linalg.norm(m), float(omega_h[g].sum())
 
 
 def tap_weights(material, h: np.ndarray, omega_h: np.ndarray, res: int, groups=None) -> np.ndarray:
@@ -215,7 +215,7 @@ def tap_weights(material, h: np.ndarray, omega_h: np.ndarray, res: int, groups=N
         if len(g) == 1:
             out[k] = _held_weight(material, wo, h[g[0]], omega_h[g[0]], kd)[0]
             continue
-        w, valid, cos_bar = _held_weight(material, wo, _mean_direction(h[g], omega_h[g]), omega_h[g].sum(), kd)
+        w, valid, cos_bar = _held_weight(material, wo, *_merged(h, omega_h, g), kd)
         total = np.zeros_like(w)
         for j in g:
             wj, vj, cj = _held_weight(material, wo, h[j], omega_h[j], kd)
