@@ -75,7 +75,7 @@ FOLDER_FORMATS = ("merl", "rgl", "nbrdf", "curet")
 CSV_COLUMNS = ("material", "dataset", "method", "status", "protocol", "rel_rms", "rel_rms_trim", "log_rmse",
                "cos_rmse", "max_rel", "rel_rms_float", "rel_rms_trim_float", "log_rmse_float", "cos_rmse_float",
                "max_rel_float",
-               "psnr_sphere", "flip_sphere", "psnr_venus", "flip_venus", "storage_bytes", "texels",
+               "psnr_sphere", "flip_sphere", "psnr_sphere_heldout", "flip_sphere_heldout", "psnr_venus", "flip_venus", "storage_bytes", "texels",
                "fit_time_s", "task_time_s", "spec", "error")
 _THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                                 "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")}

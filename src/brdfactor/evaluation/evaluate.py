@@ -41,7 +41,9 @@ scattered source the reference image shades its interpolant — and the separabl
 baselines are *fitted* to that interpolant (sampled on their texel grid), while the
 homomorphic fits see the measurements (``best``: plus down-weighted pairs of the
 interpolant, :func:`brdfactor.factor.auto.fit_scattered`), so there the image metrics
-favour the baselines; the held-out BRDF metrics are the fair comparison.
+favour the baselines. The fair image comparison there is the *held-out* image
+(``psnr_sphere_heldout``, :func:`held_out_image_metrics`): each method's K-fold held-out
+predictions at the measured pairs, interpolated with the reference's own weights.
 """
 from __future__ import annotations
 
@@ -176,9 +178,13 @@ def image_metrics(source, approx, images=("sphere",), size: int = 256, bits=None
     Returns ``{scene: {"psnr", "flip", "psnr_hdr", "rel_error_mean", ..., "note"}}``
     (masked figures: covered pixels only), or ``{scene: {"skipped": note}}``.
     """
+    return _compare_images(source, _Stored(approx, stored_8bit(approx) if bits is None else bits), images, size)
+
+
+def _compare_images(source, test, images, size) -> dict:
+    """:func:`image_metrics` of two sources, each shaded as it is."""
     out = {}
     cam, lights = scene(size)
-    stored = _Stored(approx, stored_8bit(approx) if bits is None else bits)
     for name in images:
         gb, note = gbuffer(name, size)
         if gb is None:
@@ -186,14 +192,56 @@ def image_metrics(source, approx, images=("sphere",), size: int = 256, bits=None
             continue
         t0 = time.perf_counter()
         ref_hdr, ref = shade_gbuffer(gb, cam, lights, source)
-        test_hdr, test = shade_gbuffer(gb, cam, lights, stored)
-        m = compare(ref, test, ref_hdr, test_hdr, gb.mask)
+        test_hdr, test_ldr = shade_gbuffer(gb, cam, lights, test)
+        m = compare(ref, test_ldr, ref_hdr, test_hdr, gb.mask)
         out[name] = {"psnr": m.get("psnr_masked", m["psnr"]), "flip": m.get("flip_masked", m["flip"]),
                      "psnr_hdr": m.get("psnr_hdr"), "rel_error_mean": m.get("rel_error_mean"),
                      "rel_error_p99": m.get("rel_error_p99"),
                      "size": int(size) if np.ndim(size) == 0 else list(image_shape(size)), "note": note,
                      "time_s": time.perf_counter() - t0}
     return out
+
+
+class _AtMeasuredPairs(BRDFSource):
+    """Values given at a scattered source's measured pairs, interpolated elsewhere exactly
+    as the source interpolates its measurements (:meth:`ScatteredInterpolant.with_values`)."""
+
+    def __init__(self, interpolant, f, name):
+        self.interpolant, self.name = interpolant.with_values(f), name
+
+    def _eval(self, wi, wo):
+        return self.interpolant(wi, wo)
+
+
+def held_out_image_metrics(source, f_held_out, images=("sphere",), size: int = 256) -> dict:
+    r"""Image metrics of held-out predictions at a scattered source's measured pairs.
+
+    A scattered source's image reference is its interpolant :math:`\hat f = \sum_k w_k(x)
+    f_k` of the measurements :math:`f_k` (:class:`ScatteredInterpolant`); the model's
+    held-out predictions :math:`\tilde f_k` (each from the fold that did not see pair
+    *k*; 8-bit storage, clamped at 0) are interpolated with the same weights
+    :math:`w_k(x)`. The interpolant is linear in the values, so the image difference is
+    :math:`\sum_k w_k(x) (\tilde f_k - f_k)`: the held-out error at the measurements,
+    spread over the image as the measurements cover it. Unlike :func:`image_metrics` —
+    whose reference *is* the interpolant that the separable baselines are fitted to — no
+    method has seen any value this image is scored on.
+
+    Parameters
+    ----------
+    source : scattered source with an ``interpolant`` (e.g. CURET)
+    f_held_out : (N, 3) array
+        Predictions at ``source.samples()``'s pairs, in their order.
+
+    Returns
+    -------
+    As :func:`image_metrics`; ``{}`` for a source without an interpolant.
+    """
+    interp = getattr(source, "interpolant", None)
+    if interp is None or not images:
+        return {}
+    test = _AtMeasuredPairs(interp, np.maximum(np.nan_to_num(f_held_out, nan=0.0), 0.0),
+                            f"{getattr(source, 'name', 'source')} (held-out predictions)")
+    return _compare_images(source, test, images, size)
 
 
 # ----------------------------------------------------------------------------- evaluate
@@ -344,6 +392,12 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
     full = method.fit(source, seed=seed)
     res = _finish(source, full, val, images, image_size)
     res["cv_fit_time_s"] = t_cv
+    held = np.empty_like(ss.f)
+    held[rows] = np.vstack(preds["8bit"])
+    for name, m in held_out_image_metrics(source, held, tuple(images or ()), image_size).items():
+        res["images"][f"{name}_heldout"] = m
+        res[f"psnr_{name}_heldout"] = m.get("psnr")
+        res[f"flip_{name}_heldout"] = m.get("flip")
     return res, full
 
 

@@ -24,6 +24,8 @@ METRICS = {
     "max_rel": ("max rel", False, "{:.2f}"),
     "psnr_sphere": ("PSNR sphere", True, "{:.2f}"),
     "flip_sphere": ("FLIP sphere", False, "{:.4f}"),
+    "psnr_sphere_heldout": ("PSNR sphere held out", True, "{:.2f}"),
+    "flip_sphere_heldout": ("FLIP sphere held out", False, "{:.4f}"),
     "psnr_venus": ("PSNR Venus", True, "{:.2f}"),
     "flip_venus": ("FLIP Venus", False, "{:.4f}"),
     "storage_bytes": ("bytes", False, "{:.0f}"),
@@ -32,8 +34,13 @@ METRICS = {
 #: what the summary says of the trimmed relative RMS (when the records have it)
 TRIM_NOTE = ("\"rel RMS trimmed\": the relative RMS without the worst 0.1 % of the validation pairs "
              "(by each pair's own relative RMS; brdfactor.factor.metrics.TRIM_FRACTION). ")
+#: what the summary says of the held-out sphere image (when the records have it)
+HELDOUT_NOTE = ("\"held out\" images (scattered data): each method's K-fold held-out predictions at the "
+                "measured pairs, interpolated with the reference interpolant's own weights "
+                "(brdfactor.evaluation.evaluate.held_out_image_metrics); the plain sphere image's reference "
+                "is that interpolant of all measurements, which the separable baselines are fitted to. ")
 #: metrics on which "best loses" is reported
-PRIMARY = ("rel_rms", "rel_rms_trim", "log_rmse", "psnr_sphere")
+PRIMARY = ("rel_rms", "rel_rms_trim", "log_rmse", "psnr_sphere", "psnr_sphere_heldout")
 
 
 def _num(v):
@@ -154,6 +161,7 @@ def summary_markdown(records, methods=None, best: str = "best") -> str:
              "\"float\": unquantised) on the validation set "
              "(fresh random pairs; held-out folds for scattered data); image metrics over covered "
              "pixels, same storage. " + (TRIM_NOTE if _present(ok, ("rel_rms_trim",)) else "") +
+             (HELDOUT_NOTE if _present(ok, ("psnr_sphere_heldout",)) else "") +
              "Cells: median [q1, q3] over materials.", "", summary_table(ok, methods=methods)]
     if any(r.get("method") == best for r in ok):
         lines += ["## Margins of best", "", margins_markdown(ok, best)]

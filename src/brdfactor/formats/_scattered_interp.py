@@ -34,6 +34,8 @@ the local sampling density), and never leaves the range of the measured values.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 #: distance below which a query is taken to coincide with a measurement
@@ -80,6 +82,23 @@ class ScatteredInterpolant:
         self._tree = cKDTree(x)
         self._fv = fv
         self._vv = vv
+
+    def with_values(self, f) -> "ScatteredInterpolant":
+        """The same interpolant (pairs, neighbours, weights, validity) of other values
+        ``f (N, 3)`` at the measured pairs, in the order they were given.
+
+        The interpolant is linear in the values, so ``a.with_values(g)(wi, wo) -
+        a(wi, wo)`` is the interpolated difference ``g - f``: two sets of values at the
+        measured pairs are compared anywhere with exactly the same weights.
+        """
+        f = np.asarray(f, dtype=np.float64)
+        n = self._fv.shape[0] // (2 if self.reciprocal else 1)
+        if f.shape != (n, self._fv.shape[1]):
+            raise ValueError(f"with_values: expected values of shape {(n, self._fv.shape[1])}, got {f.shape}")
+        other = copy.copy(self)
+        fv = np.where(self._vv[:n] > 0, np.nan_to_num(f, nan=0.0), 0.0)
+        other._fv = np.concatenate([fv, fv], axis=0) if self.reciprocal else fv
+        return other
 
     def embed(self, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
         """The embedding of ``(N, 3)`` pairs: ``(N, 6)``, or ``(N, 4)`` if isotropic."""

@@ -8,9 +8,11 @@ from brdfactor import open_source
 from brdfactor.errors import SpecError
 from brdfactor.evaluation import evaluate, get_method, parse_methods
 from brdfactor.evaluation.evaluate import (_Stored, brdf_errors, image_metrics, cross_validated_evaluate, fold_rows,
-                                           TrainingSource, subset)
+                                           TrainingSource, held_out_image_metrics, subset)
+from brdfactor.formats._scattered_interp import ScatteredInterpolant
+from brdfactor.directions.sampling import sample_pairs
 from brdfactor.evaluation.methods import METHODS, PAPER_OPTIONS, TEXEL_BUDGET, Method
-from brdfactor.testing import shared_path
+from brdfactor.testing import TOL, shared_path
 
 
 def test_registry_names_and_errors():
@@ -114,6 +116,55 @@ def test_cross_validated_evaluate_curet():
     # the training source of a fold knows only its rows
     tr = TrainingSource(subset(ss, np.arange(100)), src)
     assert len(tr.samples()) == 100 and "training folds" in tr.name
+
+
+class _Memorise(Method):
+    """A 'method' that returns its training data's interpolant: it reproduces every value it
+    has seen and knows nothing else."""
+
+    def fit(self, source, seed=0, *, samples=None, progress=False):
+        ss = source.samples()
+
+        class Memorised:
+            meta = {"method": "memorise"}
+            texel_count = len(ss)
+            storage_8bit = None
+            interp = ScatteredInterpolant(ss.wi, ss.wo, ss.f, ss.valid, reciprocal=True)
+
+            def storage_bytes(self, bits):
+                return 12 * len(ss)
+
+            def eval(self, wi, wo, check=False, quantize=None):
+                return self.interp(wi, wo)
+
+        return Memorised()
+
+
+def test_held_out_image_scores_only_what_a_method_did_not_see():
+    """The held-out sphere image interpolates each method's held-out predictions with the
+    reference's own weights: exact predictions reproduce the reference, a uniform error is
+    seen uniformly (the interpolant is linear in the values), and a memoriser of its fit
+    data — perfect on the interpolant image it was fitted to — is not perfect there."""
+    path = shared_path("curet", "abrdf.dat")
+    src = open_source(f"{path}#5")
+    ss = src.samples()
+    exact = held_out_image_metrics(src, ss.f, size=24)["sphere"]
+    assert exact["psnr"] == math.inf or exact["psnr"] > 90
+    wi, wo = sample_pairs(2000, seed=1)[:2]
+    scaled = src.interpolant.with_values(1.1 * ss.f)
+    np.testing.assert_allclose(scaled(wi, wo), 1.1 * src.interpolant(wi, wo), rtol=TOL["scattered_interp"])
+    res, _ = cross_validated_evaluate(src, _Memorise("memorise", "training interpolant", "separable"),
+                                      k=5, seed=0, image_size=24)
+    assert res["psnr_sphere"] == math.inf or res["psnr_sphere"] > 90  # its full fit *is* the reference
+    assert res["psnr_sphere_heldout"] < 60 and res["images"]["sphere_heldout"]["note"]
+    # the same image from the memoriser's held-out predictions computed here, fold by fold
+    held = np.empty_like(ss.f)
+    for test in fold_rows(len(ss), 5, seed=0):
+        train = np.setdiff1d(np.arange(len(ss)), test)
+        held[test] = ScatteredInterpolant(ss.wi[train], ss.wo[train], ss.f[train], ss.valid[train])(
+            ss.wi[test], ss.wo[test])
+    mine = held_out_image_metrics(src, held, size=24)["sphere"]["psnr"]
+    assert mine == pytest.approx(res["psnr_sphere_heldout"], rel=1e-9)
 
 
 def test_paper_fast_is_paper():
