@@ -9,6 +9,13 @@ random pairs (log RMSE and relative RMS of the stored model):
               in the half/difference frame, their texel budget ⌊(B − 24)/3⌋ per channel;
 ``ggx1``, ``ggx2``, ``npf``  analytic / 1-D-table fits at their own, fixed storage (one point each).
 
+A scattered measured source (CURET: ~200 measurements; :func:`~brdfactor.base.source.is_scattered`)
+has no truth between its measurements, so there every point is K-fold *held out*
+(``--folds``, default 5, the folds of :func:`brdfactor.evaluation.evaluate.fold_rows`): each
+fold's model is fitted to a :class:`~brdfactor.evaluation.evaluate.TrainingSource` of the other
+folds and predicts the fold's measurements, and the errors pool every measurement once —
+as ``brdfactor batch`` scores scattered data.
+
 The figure is log-log error vs bytes per source, with the median over sources; the table
 prints ``best`` next to the strongest baseline at each budget, as a ratio.
 """
@@ -24,9 +31,10 @@ from ..baselines import get_baseline
 from ..baselines.bagher2016 import fit_bagher2016
 from ..baselines.ngan2005 import fit_ngan2005
 from ..baselines.separable import equal_storage_resolution
+from ..base.source import is_scattered
 from ..directions.sampling import sample_pairs
 from ..errors import FitError, InputError
-from ..factor.auto import auto_fit, candidates
+from ..factor.auto import auto_fit, candidates, smallest_scattered
 from ..factor.config import FitConfig
 from ..factor.metrics import errors as error_metrics
 from ..registry import open_source
@@ -54,20 +62,46 @@ def add_arguments(p):
     p.add_argument("--samples", type=int, default=50_000, help="fit samples of best (default 50000)")
     p.add_argument("--validation", type=int, default=50_000, help="fresh pairs of the errors")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--folds", type=int, default=5, help="held-out folds of a scattered source (default 5)")
     p.add_argument("--figure", default=None, metavar="PNG", help="write the log-log figure here")
 
 
-def _score(model, wi, wo, f) -> dict:
+def _predict(model, wi, wo):
+    """*model* as stored (its 8-bit storage) at ``(N, 3)`` pairs."""
     kw = {"quantize": model.storage_8bit} if hasattr(model, "storage_8bit") else {}
-    e = error_metrics(model.eval(wi, wo, check=False, **kw), f, None, wi, wo)
+    return model.eval(wi, wo, check=False, **kw)
+
+
+def _score(pred, f, valid, wi, wo) -> dict:
+    e = error_metrics(pred, f, valid, wi, wo)
     return {"log_rmse": e["log_rmse"], "rel_rms": e["rel_rms"], "rel_rms_trim": e["rel_rms_trim"]}
+
+
+def _held_out(method, src, budget, args):
+    """``(model of the last fold, pooled held-out predictions (N, 3))`` of *method* on the
+    measurements of a scattered *src*, or ``(None, None)`` where it does not fit / apply."""
+    from ..evaluation.evaluate import TrainingSource, fold_rows, subset  # lazily: the evaluation stack
+
+    ss = src.samples()
+    pred = np.empty_like(ss.f)
+    model = None
+    for test in fold_rows(len(ss), int(args.folds), int(args.seed)):
+        train = np.setdiff1d(np.arange(len(ss)), test, assume_unique=True)
+        model = _fit_method(method, TrainingSource(subset(ss, train), src), budget, args)
+        if model is None:
+            return None, None
+        pred[test] = _predict(model, ss.wi[test], ss.wo[test])
+    return model, pred
 
 
 def _fit_method(method, src, budget, args):
     """A model of *method* within *budget* bytes, or None when it does not fit / apply."""
     if method == "best":
         try:
-            candidates(bool(src.isotropic), budget)
+            if is_scattered(src):
+                smallest_scattered(budget)
+            else:
+                candidates(bool(src.isotropic), budget)
         except InputError:
             return None
         return auto_fit(src, FitConfig(seed=args.seed, validation=0, samples=args.samples), budget=budget,
@@ -93,22 +127,35 @@ def _fit_method(method, src, budget, args):
 
 
 def sweep(src, budgets, methods, args, wi, wo) -> list:
-    """Records ``{source, method, budget, storage_bytes, log_rmse, rel_rms, rel_rms_trim, fit_s}``."""
-    f = src.eval(wi, wo)
+    """Records ``{source, method, budget, storage_bytes, log_rmse, rel_rms, rel_rms_trim, fit_s,
+    scored}`` (``scored``: "fresh pairs" or "K-fold held-out measurements"; ``fit_s`` per fit)."""
+    held = is_scattered(src)
+    if held:
+        ss = src.samples()
+        wi, wo, f, valid = ss.wi, ss.wo, ss.f, ss.valid
+        scored = f"{int(args.folds)}-fold held-out measurements"
+    else:
+        f, valid, scored = src.eval(wi, wo), None, "fresh pairs"
     out = []
     for method in methods:
         for budget in (budgets if method not in FIXED else [None]):
             t0 = time.perf_counter()
             try:
-                model = _fit_method(method, src, budget, args)
+                if held:
+                    model, pred = _held_out(method, src, budget, args)
+                else:
+                    model = _fit_method(method, src, budget, args)
+                    pred = None if model is None else _predict(model, wi, wo)
             except FitError as exc:  # a method that cannot fit this size (too few texels): no point
                 print(f"  {src.name:28s} {method:9s} at {budget} B: not fitted ({exc})")
                 continue
             if model is None:
                 continue
+            fits = int(args.folds) if held else 1
             rec = {"source": src.name, "method": method, "budget": budget,
-                   "storage_bytes": int(model.storage_bytes(8)), "fit_s": time.perf_counter() - t0}
-            rec.update(_score(model, wi, wo, f))
+                   "storage_bytes": int(model.storage_bytes(8)), "fit_s": (time.perf_counter() - t0) / fits,
+                   "scored": scored}
+            rec.update(_score(pred, f, valid, wi, wo))
             if method == "best":
                 rec["selected"] = model.meta["auto"]["selected"]
             out.append(rec)
@@ -164,7 +211,7 @@ def plot(records, path) -> None:
         ax.set_xlabel("bytes (8-bit storage)")
         ax.set_title(s, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].set_ylabel("log RMSE (fresh pairs)")
+    axes[0][0].set_ylabel("log RMSE (fresh pairs; scattered: held out)")
     axes[0][-1].legend([handles[m] for m in methods if m in handles], [m for m in methods if m in handles],
                        fontsize=7)
     fig.tight_layout()
@@ -180,6 +227,8 @@ def run(args) -> dict:
         raise InputError(f"--budgets must be integers, got {args.budgets!r}") from None
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     bad = [m for m in methods if m not in ("best", *SEPARABLE, *FIXED)]
+    if int(args.folds) < 2:
+        raise InputError(f"--folds must be at least 2, got {args.folds}")
     if bad or not budgets or min(budgets) <= 0:
         raise InputError(f"unknown methods {bad} (valid: best, {', '.join(SEPARABLE)}, {', '.join(FIXED)})"
                          if bad else "--budgets must be positive integers")

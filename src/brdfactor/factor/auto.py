@@ -311,6 +311,16 @@ def interpolant_prior(ss: SampleSet, groups, wi, wo, **interp):
     return prior
 
 
+def smallest_scattered(budget: int, cap: int | None = None) -> int:
+    """The resolution of :func:`fit_scattered`'s model within *budget* bytes (at most *cap*);
+    an :class:`InputError` naming the smallest such model's bytes when *budget* is below it."""
+    res = _largest(SCATTERED["layout"], SCATTERED["map"], False, int(budget), cap=cap)
+    if res is None:
+        raise InputError(f"budget {int(budget)} B is below the smallest {SCATTERED['layout']} model of scattered "
+                         f"measurements ({storage_bytes(SCATTERED['layout'], SCATTERED['map'], 4)} B)")
+    return res
+
+
 def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progress: bool = True,
                   budget: int = DEFAULT_BUDGET, prior_pairs: int | None = None, weights=None, lam_grid=None):
     r"""``fit --auto`` of scattered measurements (:data:`SCATTERED`): the pqpd product, at the
@@ -324,11 +334,7 @@ def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progres
     K-fold held-out error of the same refits (K = ``cv`` or 5).
     """
     config = (config or FitConfig()).replace(**SCATTERED)
-    res = _largest(config.layout, config.map, False, int(budget), cap=int(np.max(config.resolution)))
-    if res is None:
-        raise InputError(f"budget {int(budget)} B is below the smallest {config.layout} model of scattered "
-                         f"measurements ({storage_bytes(config.layout, config.map, 4)} B)")
-    config = config.replace(resolution=res)
+    config = config.replace(resolution=smallest_scattered(budget, cap=int(np.max(config.resolution))))
     t0 = time.perf_counter()
     n_pairs = int(SCATTERED_PRIOR["pairs"] if prior_pairs is None else prior_pairs)
     weights = tuple(SCATTERED_PRIOR["weights"] if weights is None else weights)

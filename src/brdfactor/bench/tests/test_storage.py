@@ -30,3 +30,23 @@ def test_bench_storage_bad_options(bad, word, capsys):
     assert main(["bench", "storage", "lambert", *bad]) == 2
     err = capsys.readouterr().err
     assert word in err and "Traceback" not in err
+
+
+def test_bench_storage_holds_out_scattered_measurements(tmp_path):
+    """On scattered measurements (CURET) every point is K-fold held out: each prediction comes
+    from a fold that did not see it, so it errs more than the same method fitted to all of them."""
+    from brdfactor import open_source
+    from brdfactor.baselines.ngan2005 import fit_ngan2005
+    from brdfactor.factor.metrics import errors
+    from brdfactor.testing import shared_path
+
+    spec = f"{shared_path('curet', 'abrdf.dat')}#5"
+    out = tmp_path / "s.json"
+    assert main(["bench", "storage", spec, "--budgets", "200,300", "--methods", "best,ggx1", "--folds", "3",
+                 "-o", str(out)]) == 0
+    recs = {(r["method"], r["budget"]): r for r in json.loads(out.read_text())["records"]}
+    assert set(recs) == {("best", 300), ("ggx1", None)}  # 200 B is below the smallest scattered model
+    assert all(r["scored"] == "3-fold held-out measurements" for r in recs.values())
+    ss = open_source(spec).samples()
+    inside = errors(fit_ngan2005(open_source(spec), lobes=1, seed=0).eval(ss.wi, ss.wo), ss.f, ss.valid)
+    assert recs[("ggx1", None)]["rel_rms"] > inside["rel_rms"]
