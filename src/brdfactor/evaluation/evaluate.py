@@ -347,14 +347,16 @@ def fold_rows(n: int, k: int, seed: int = 0) -> list:
 
 
 def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, images=("sphere",),
-                             image_size: int = 256, progress: bool = False):
+                             image_size: int = 256, progress: bool = False, held_out_images=None):
     """K-fold held-out evaluation of *method* on a measured *source* (e.g. a CURET sample).
 
     For every fold the method is fitted (:meth:`Method.fit`) to a
     :class:`TrainingSource` of the other K−1 folds and predicts the held-out
     measurements; the BRDF metrics pool all held-out values (every measurement is
     predicted exactly once). The model of the image metrics, storage and fit time is
-    fitted to all measurements (reference image: the source's interpolant).
+    fitted to all measurements (reference image: the source's interpolant). The scenes of
+    *held_out_images* (default: *images*) are also scored by :func:`held_out_image_metrics`
+    (keys ``psnr_<scene>_heldout``, ``flip_<scene>_heldout``).
 
     Returns
     -------
@@ -394,7 +396,8 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
     res["cv_fit_time_s"] = t_cv
     held = np.empty_like(ss.f)
     held[rows] = np.vstack(preds["8bit"])
-    for name, m in held_out_image_metrics(source, held, tuple(images or ()), image_size).items():
+    scenes = tuple(images or ()) if held_out_images is None else tuple(held_out_images)
+    for name, m in held_out_image_metrics(source, held, scenes, image_size).items():
         res["images"][f"{name}_heldout"] = m
         res[f"psnr_{name}_heldout"] = m.get("psnr")
         res[f"flip_{name}_heldout"] = m.get("flip")

@@ -89,11 +89,13 @@ COLUMNS = (("rel_rms", "rel RMS", "{:.4f}", "min"), ("rel_rms_trim", "rel RMS tr
 
 
 # -- fitting, metrics, renders ---------------------------------------------------------------------
-def fit_and_measure(source, method, *, seed, samples, validation, k=5):
+def fit_and_measure(source, method, *, seed, samples, validation, k=5, size=256):
     """Fit *method* and take its BRDF metrics (:mod:`.evaluate`: fresh validation pairs,
-    or K-fold held-out measurements for a scattered source). -> ``(result, model)``."""
+    or K-fold held-out measurements — and the held-out sphere image at *size* — for a
+    scattered source). -> ``(result, model)``."""
     if is_scattered(source):
-        return cross_validated_evaluate(source, method, k=k, seed=seed, images=())
+        return cross_validated_evaluate(source, method, k=k, seed=seed, images=(), image_size=size,
+                                        held_out_images=("sphere",))
     t0 = time.perf_counter()
     model = method.fit(source, seed=seed,
                        samples=samples if method.family == "homomorphic" else None)
@@ -375,7 +377,7 @@ def _stage_fit(plan: _Plan, work: _Work):
     o = plan.options
     for m in plan.methods:
         work.results[m.name], work.approxs[m.name] = fit_and_measure(
-            work.src, m, seed=o.seed, samples=o.samples, validation=o.validation)
+            work.src, m, seed=o.seed, samples=o.samples, validation=o.validation, size=plan.size)
 
 
 def _stage_metrics(plan: _Plan, work: _Work):
@@ -387,7 +389,7 @@ def _stage_metrics(plan: _Plan, work: _Work):
             "log_rmse": r.get("log_rmse"),
             "cos_rmse": r.get("cos_rmse"), "max_rel": r.get("max_rel"),
             "rel_rms_float": r.get("rel_rms_float"), "storage_bytes": r.get("storage_bytes"),
-            "fit_s": r.get("fit_time_s")}
+            "fit_s": r.get("fit_time_s"), "psnr_heldout": r.get("psnr_sphere_heldout")}
         fac = work.approxs[m.name]
         if isinstance(fac, FactoredBRDF):
             work.mat["methods"][m.name]["alpha"] = [float(a) for a in fac.alphas[0]]  # the swatch: term 1
@@ -553,6 +555,9 @@ def _fmt(v, fmt):
 
 #: extra columns shown when the Venus mesh was rendered
 VENUS_COLUMNS = (("psnr_venus", "PSNR Venus (dB)", "{:.2f}", "max"), ("flip_venus", "ꟻLIP Venus", "{:.4f}", "min"))
+#: the column of scattered sources: the sphere of each method's held-out predictions
+#: (:func:`~.evaluate.held_out_image_metrics`; the PSNR column's reference is the interpolant)
+HELDOUT_COLUMNS = (("psnr_heldout", "PSNR held out (dB)", "{:.2f}", "max"),)
 
 
 def metrics_table(methods: dict) -> str:
@@ -562,6 +567,9 @@ def metrics_table(methods: dict) -> str:
     if any(m.get("psnr_venus") is not None for m in methods.values()):
         at = [k for k, *_r in columns].index("flip") + 1  # after the sphere's image columns
         columns[at:at] = VENUS_COLUMNS
+    if any(m.get("psnr_heldout") is not None for m in methods.values()):
+        at = [k for k, *_r in columns].index("flip") + 1
+        columns[at:at] = HELDOUT_COLUMNS
     best = {}
     for key, _h, _f, better in columns:
         vals = [m.get(key) for m in methods.values()]

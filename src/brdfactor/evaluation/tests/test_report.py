@@ -142,6 +142,22 @@ def test_metrics_table_best_unit():
     assert names[names.index("ꟻLIP") + 1:names.index("ꟻLIP") + 3] == ["PSNR Venus (dB)", "ꟻLIP Venus"]
 
 
+def test_report_of_scattered_measurements_scores_the_held_out_sphere(tmp_path):
+    """A scattered source's table adds the sphere of each method's held-out predictions
+    (its PSNR column's reference is the interpolant the separable baselines are fitted to)."""
+    from brdfactor.testing import shared_path
+
+    spec = f"{shared_path('curet', 'abrdf.dat')}#5"
+    res = report.build_report([spec], tmp_path / "r", **{**QUICK, "methods": ("paper-fast", "svd-k"), "do_sweeps": False})
+    (mat,) = res["materials"]
+    for m in mat["methods"].values():
+        assert 20 < m["psnr_heldout"] < 60
+    p = _Page()
+    p.feed(report.metrics_table(mat["methods"]))
+    names = [c[0] for c in p.rows[0]]
+    assert names[names.index("ꟻLIP") + 1] == "PSNR held out (dB)"
+
+
 def _chromium():
     for name in ("chromium", "chromium-browser", "google-chrome"):
         path = shutil.which(name)
