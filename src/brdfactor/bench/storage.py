@@ -27,13 +27,14 @@ import numpy as np
 
 from .._io import atomic_path
 from .._optional import require
+from ..base.source import is_scattered
 from ..baselines import get_baseline
 from ..baselines.bagher2016 import fit_bagher2016
 from ..baselines.ngan2005 import fit_ngan2005
 from ..baselines.separable import equal_storage_resolution
-from ..base.source import is_scattered
 from ..directions.sampling import sample_pairs
 from ..errors import FitError, InputError
+from ..evaluation.evaluate import TrainingSource, fold_rows, subset
 from ..factor.auto import auto_fit, candidates, smallest_scattered
 from ..factor.config import FitConfig
 from ..factor.metrics import errors as error_metrics
@@ -80,8 +81,6 @@ def _score(pred, f, valid, wi, wo) -> dict:
 def _held_out(method, src, budget, args):
     """``(model of the last fold, pooled held-out predictions (N, 3))`` of *method* on the
     measurements of a scattered *src*, or ``(None, None)`` where it does not fit / apply."""
-    from ..evaluation.evaluate import TrainingSource, fold_rows, subset  # lazily: the evaluation stack
-
     ss = src.samples()
     pred = np.empty_like(ss.f)
     model = None
