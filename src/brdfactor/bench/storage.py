@@ -34,8 +34,8 @@ from ..baselines.ngan2005 import fit_ngan2005
 from ..baselines.separable import equal_storage_resolution
 from ..directions.sampling import sample_pairs
 from ..errors import FitError, InputError
-from ..evaluation.evaluate import TrainingSource, fold_rows, subset
-from ..factor.auto import auto_fit, candidates, smallest_scattered
+from ..evaluation.evaluate import training_folds
+from ..factor.auto import auto_fit, candidates, scattered_resolution
 from ..factor.config import FitConfig
 from ..factor.metrics import errors as error_metrics
 from ..registry import open_source
@@ -84,9 +84,8 @@ def _held_out(method, src, budget, args):
     ss = src.samples()
     pred = np.empty_like(ss.f)
     model = None
-    for test in fold_rows(len(ss), int(args.folds), int(args.seed)):
-        train = np.setdiff1d(np.arange(len(ss)), test, assume_unique=True)
-        model = _fit_method(method, TrainingSource(subset(ss, train), src), budget, args)
+    for test, training in training_folds(src, ss, int(args.folds), int(args.seed)):
+        model = _fit_method(method, training, budget, args)
         if model is None:
             return None, None
         pred[test] = _predict(model, ss.wi[test], ss.wo[test])
@@ -98,7 +97,7 @@ def _fit_method(method, src, budget, args):
     if method == "best":
         try:
             if is_scattered(src):
-                smallest_scattered(budget)
+                scattered_resolution(budget)
             else:
                 candidates(bool(src.isotropic), budget)
         except InputError:

@@ -346,6 +346,14 @@ def fold_rows(n: int, k: int, seed: int = 0) -> list:
     return kfold_rows(np.arange(int(n)), int(k), seed, EVALUATION_FOLDS)
 
 
+def training_folds(source, ss: SampleSet, k: int, seed: int = 0):
+    """``(held-out rows, TrainingSource of the other rows)`` for each of the *k* folds of
+    :func:`fold_rows` of a measured *source*'s samples *ss*."""
+    for test in fold_rows(len(ss), int(k), seed):
+        train = np.setdiff1d(np.arange(len(ss)), test, assume_unique=True)
+        yield test, TrainingSource(subset(ss, train), source)
+
+
 def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, images=("sphere",),
                              image_size: int = 256, progress: bool = False, held_out_images=None):
     """K-fold held-out evaluation of *method* on a measured *source* (e.g. a CURET sample).
@@ -373,10 +381,9 @@ def cross_validated_evaluate(source, method, *, k: int = 5, seed: int = 0, image
     preds = {"float": [], "8bit": []}
     rows_all = []
     t_cv = time.perf_counter()
-    folds = fold_rows(len(ss), int(k), seed)
-    for test in progress_iter(folds, progress, desc=f"{method.name} CV"):
-        train = np.setdiff1d(np.arange(len(ss)), test, assume_unique=True)
-        model = method.fit(TrainingSource(subset(ss, train), source), seed=seed)
+    folds = list(training_folds(source, ss, k, seed))
+    for test, training in progress_iter(folds, progress, desc=f"{method.name} CV"):
+        model = method.fit(training, seed=seed)
         preds["float"].append(model.eval(ss.wi[test], ss.wo[test], check=False))
         preds["8bit"].append(model.eval(ss.wi[test], ss.wo[test], check=False, quantize=stored_8bit(model)))
         rows_all.append(test)

@@ -311,7 +311,7 @@ def interpolant_prior(ss: SampleSet, groups, wi, wo, **interp):
     return prior
 
 
-def smallest_scattered(budget: int, cap: int | None = None) -> int:
+def scattered_resolution(budget: int, cap: int | None = None) -> int:
     """The resolution of :func:`fit_scattered`'s model within *budget* bytes (at most *cap*);
     an :class:`InputError` naming the smallest such model's bytes when *budget* is below it."""
     res = _largest(SCATTERED["layout"], SCATTERED["map"], False, int(budget), cap=cap)
@@ -334,7 +334,7 @@ def fit_scattered(src, config: FitConfig | None = None, *, samples=None, progres
     K-fold held-out error of the same refits (K = ``cv`` or 5).
     """
     config = (config or FitConfig()).replace(**SCATTERED)
-    config = config.replace(resolution=smallest_scattered(budget, cap=int(np.max(config.resolution))))
+    config = config.replace(resolution=scattered_resolution(budget, cap=int(np.max(config.resolution))))
     t0 = time.perf_counter()
     n_pairs = int(SCATTERED_PRIOR["pairs"] if prior_pairs is None else prior_pairs)
     weights = tuple(SCATTERED_PRIOR["weights"] if weights is None else weights)
