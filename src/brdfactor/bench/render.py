@@ -46,6 +46,8 @@ from ..factor.model import FactoredBRDF
 from ..registry import open_source
 from ..render.gpu import adapter_summary
 from ..render.ibl.ggx import GGXMaterial
+from ..render.ibl.prefilter import DEFAULT_HEIGHT
+from ..render.ibl.realtime import check_rows
 from ..render.ibl.lights import median_cut
 from ..render.materials import LambertMaterial, tabulate
 from ..render.meshes import get_mesh
@@ -87,6 +89,8 @@ def add_arguments(p):
     p.add_argument("--env", default="sky", metavar="FILE|white|sky|studio",
                    help="environment of the env_* modes (default sky: its sun is one key light)")
     p.add_argument("--no-env", action="store_true", help="skip the environment-lit modes")
+    p.add_argument("--env-rows", type=int, default=DEFAULT_HEIGHT, metavar="N",
+                   help=f"rows of the prefiltered environment layers (default {DEFAULT_HEIGHT})")
     p.add_argument("--env-variants", action="store_true",
                    help="also time the other environment variants (taps, diffuse, median-cut lights)")
 
@@ -122,7 +126,7 @@ def run(args) -> dict:
     cam = Camera(eye=centre + np.array([0.0, 0.1, 2.9]) * radius, target=centre, fov_y=40.0, width=w, height=h)
     fac.check_format(args.texture_format)
     materials, formats = _modes(fac, args.texture_format, not args.no_tabulated)
-    r = Renderer(texture_format=args.texture_format)
+    r = Renderer(texture_format=args.texture_format, env_rows=args.env_rows)
     coverage = float(r.render(mesh, materials["lambert"], cam, ring_lights(1)).mask.mean())
     rows = [_time_lights(r, mesh, cam, n, materials, formats, args.frames) for n in counts]
     result = {
@@ -153,9 +157,10 @@ def _env_modes(r, fac, env: str, variants: bool) -> dict:
     if variants:
         for taps in (1, 4):
             for diffuse in ("layer", "sh"):
-                rv = Renderer(texture_format=r.texture_format, device=r.device, env_taps=taps, env_diffuse=diffuse)
+                rv = Renderer(texture_format=r.texture_format, device=r.device, env_taps=taps, env_diffuse=diffuse,
+                              env_rows=r.env_rows)
                 modes[f"env_factored_taps{taps}_{diffuse}"] = (rv, fac, [], lighting)
-        fis = Renderer(texture_format=r.texture_format, device=r.device, env_method="fis")
+        fis = Renderer(texture_format=r.texture_format, device=r.device, env_method="fis", env_rows=r.env_rows)
         modes["env_factored_fis"] = (fis, fac, [], lighting)
         modes["env_factored_lights64"] = (r, fac, median_cut(env, 64), None)
     return modes
@@ -174,7 +179,7 @@ def _time_env(r, mesh, cam, fac, args) -> dict:
     out.update({f"ms_{m}_median": float(1e3 * np.median(t)) for m, t in times.items()})
     lighting = r.lighting(args.env)
     binder = r.env_binder()
-    out["env"] = {"spec": args.env, "name": lighting.name, "key_lights": len(lighting.sources),
+    out["env"] = {"spec": args.env, "rows": r.env_rows, "name": lighting.name, "key_lights": len(lighting.sources),
                   "layers": list(lighting.stack.shape[:3]), "factored_variant": list(binder.variant(fac)),
                   "target_ratio": TARGET_ENV_RATIO}
     out["env_storage_bytes"] = {m: binder.nbytes(mat, lighting) for m, (_, mat, _, env) in modes.items()
@@ -184,9 +189,13 @@ def _time_env(r, mesh, cam, fac, args) -> dict:
 
 
 def _light_counts(args) -> list:
-    """Check ``--frames`` and parse ``--lights`` (comma-separated counts, each >= 1)."""
+    """Check ``--frames`` and ``--env-rows``, and parse ``--lights`` (comma-separated counts, each >= 1)."""
     if not 1 <= args.frames <= MAX_FRAMES:
         raise InputError(f"--frames must be within 1..{MAX_FRAMES:,}, got {args.frames}")
+    try:
+        check_rows(args.env_rows)
+    except InputError as exc:
+        raise InputError(f"--env-rows: {exc}") from None
     try:
         counts = [int(c) for c in args.lights.split(",") if c.strip()]
     except ValueError:

@@ -35,7 +35,8 @@ from ..registry import open_source
 from ..render import gpu
 from ..render.envmaps import get_envmap, write_linear_image
 from ..render.ibl.compare import DEFAULT_MAX_SPP, DEFAULT_NOISE, monte_carlo_image
-from ..render.ibl.realtime import prepare_environment, shade_environment
+from ..render.ibl.prefilter import DEFAULT_HEIGHT, MAX_HEIGHT
+from ..render.ibl.realtime import check_rows, prepare_environment, shade_environment
 from ..render.ibl.tables import METHODS as ENV_METHODS
 from ..render.ibl.tables import fit_env_table
 from ..render.images import heatmap, write_hdr, write_png
@@ -138,6 +139,9 @@ def register(sub):
                    help="a factored BRDF's real-time environment table: the per-view lobe table, filtered "
                         "importance sampling with its own h densities (fis, slower), or (auto, the default) "
                         "the lobe table unless FIS errs clearly less on a probe environment")
+    p.add_argument("--env-rows", type=int, default=DEFAULT_HEIGHT, metavar="N",
+                   help=f"rows of the prefiltered environment layers (a power of two, 16..{MAX_HEIGHT}; default "
+                        f"{DEFAULT_HEIGHT}, 1.4 degree texels): more keep sharper reflections, at 4x the memory per doubling")
     p.add_argument("--mc-noise", type=float, default=DEFAULT_NOISE, metavar="X",
                    help=f"Monte Carlo references under --env: relative pixel noise to reach (default {DEFAULT_NOISE})")
     p.add_argument("--mc-max-spp", type=int, default=DEFAULT_MAX_SPP, metavar="N",
@@ -249,7 +253,8 @@ def _renderer(args):
     if args.cpu:
         return None
     try:
-        return Renderer(texture_format=args.texture_format, env_method=args.env_method) if gpu.available() else None
+        return (Renderer(texture_format=args.texture_format, env_method=args.env_method, env_rows=args.env_rows)
+                if gpu.available() else None)
     except ImportError:
         return None
 
@@ -348,9 +353,13 @@ def _environment(args):
     """The EnvMap of ``--env`` (rotated and scaled), or None; checks the Monte Carlo options."""
     if args.env_method not in ENV_METHODS:
         raise SpecError(f"--env-method {args.env_method!r}: valid choices: {', '.join(ENV_METHODS)}")
+    try:
+        check_rows(args.env_rows)
+    except InputError as exc:
+        raise SpecError(f"--env-rows: {exc}") from None
     if args.env is None:
-        if args.env_rotate is not None or args.env_intensity is not None:
-            raise SpecError("--env-rotate and --env-intensity need --env")
+        if args.env_rotate is not None or args.env_intensity is not None or args.env_rows != DEFAULT_HEIGHT:
+            raise SpecError("--env-rotate, --env-intensity and --env-rows need --env")
         return None
     if not (0 < args.mc_noise < 1) or not 2 <= args.mc_max_spp <= 1 << 20:
         raise SpecError("--mc-noise must be within (0, 1) and --mc-max-spp within 2..1048576")
@@ -376,8 +385,9 @@ def _render_env(args, job: _Job) -> _Image:
         return _Image(res.image, res.hdr, res.mask, f"GPU, environment {name}", None, e)
     gb, how = _gbuffer(args, job.renderer, job.mesh, job.camera)
     if isinstance(job.source, FactoredBRDF):
-        hdr = shade_environment(gb, job.camera, job.source, prepare_environment(job.env),
-                                fit_env_table(job.source, method=args.env_method), lights=job.lights,
+        hdr = shade_environment(gb, job.camera, job.source, prepare_environment(job.env, height=args.env_rows),
+                                fit_env_table(job.source, method=args.env_method, rows=args.env_rows),
+                                lights=job.lights,
                                 quantize=job.texture_format)
         how = f"CPU twin of the real-time shading under {name}, on the {how}"
     else:

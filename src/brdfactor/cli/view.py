@@ -50,6 +50,8 @@ from ..factor.model import FactoredBRDF
 from ..registry import open_source
 from ..render.envmaps import get_envmap
 from ..render.gpu import ensure_runtime_dir, get_device
+from ..render.ibl.prefilter import DEFAULT_HEIGHT
+from ..render.ibl.realtime import check_rows
 from ..render.ibl.tables import METHODS as ENV_METHODS
 from ..render.materials import TabulatedMaterial
 from ..render.materials import tabulate
@@ -106,6 +108,8 @@ def register(sub):
     p.add_argument("--env-method", default="auto", metavar="|".join(ENV_METHODS),
                    help="a factored BRDF's environment table at start (as brdfactor render; 'm' switches; "
                         "'lobe' is the fastest: FIS reads two textures a tap, up to 256 taps)")
+    p.add_argument("--env-rows", type=int, default=DEFAULT_HEIGHT, metavar="N",
+                   help=f"rows of the prefiltered environment layers (as brdfactor render; default {DEFAULT_HEIGHT})")
     p.add_argument("--frames", type=int, default=0, metavar="N",
                    help=f"draw N frames, then exit (0: run until closed; at most {MAX_FRAMES:,})")
     p.add_argument("-o", "--out", "--screenshot", dest="screenshot", metavar="OUT.png",
@@ -350,7 +354,8 @@ def run(args) -> int:
     state = initial_state(mesh, len(materials), w, h, exposure, args.tonemap, args.env_method)
     state.n_envs = len(envs)
     device = get_device()
-    renderer = Renderer(texture_format=args.texture_format, device=device, env_method=args.env_method)
+    renderer = Renderer(texture_format=args.texture_format, device=device, env_method=args.env_method,
+                        env_rows=args.env_rows)
     base = {}  # (material, environment) -> auto exposure, measured when first shown
     rc_glfw = require("rendercanvas.glfw", "the interactive viewer")
     canvas, context, fmt, can_read = _open_canvas(rc_glfw, device, w, h)
@@ -373,6 +378,10 @@ def _check(args) -> tuple:
         raise InputError("-o/--screenshot needs --frames N (the frame to save)")
     if args.env_method not in ENV_METHODS:
         raise InputError(f"--env-method {args.env_method!r}: valid choices: {', '.join(ENV_METHODS)}")
+    try:
+        check_rows(args.env_rows)
+    except InputError as exc:
+        raise InputError(f"--env-rows: {exc}") from None
     if args.screenshot:
         check_output(args.screenshot, "-o")
     if args.lights is not None and not (0 if args.env else 1) <= args.lights <= 64:
@@ -443,7 +452,7 @@ class _Viewer:
             return self.renderer
         if method not in self.renderers:
             self.renderers[method] = Renderer(texture_format=self.args.texture_format, device=self.device,
-                                              env_method=method)
+                                              env_method=method, env_rows=self.renderer.env_rows)
         return self.renderers[method]
 
     def exposure_of(self, index: int, mat, lights, env) -> float:

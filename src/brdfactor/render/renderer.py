@@ -44,7 +44,8 @@ from .gpu import get_device
 from .ibl.envgpu import EnvBinder
 from .ibl.tables import METHODS as ENV_METHODS
 from .ibl.ggx import GGXMaterial
-from .ibl.realtime import EnvLighting, prepare_environment
+from .ibl.prefilter import DEFAULT_HEIGHT
+from .ibl.realtime import EnvLighting, check_rows, prepare_environment
 from .materials import LambertMaterial, TabulatedMaterial
 from .scene import Camera, GBuffer, Light
 from .shaders import (ALPHA_BINDING, MATERIAL_UNIFORM_BYTES, UNIFORM_ROWS, log8_constants, material_key, scene_wgsl,
@@ -192,6 +193,10 @@ class Renderer:
         A factored material's environment table (:mod:`brdfactor.render.ibl.tables`): the lobe
         table, filtered importance sampling with the model's own h densities, or (default) FIS
         only where the lobe is sharper than the lobe table holds.
+    env_rows : int
+        Rows of the prefiltered environment layers (a power of two, 16 to 1024; default 128,
+        1.4° texels): more rows keep sharper reflections, at 4 × the memory per doubling
+        (:mod:`brdfactor.render.ibl.prefilter`).
 
     Materials are a :class:`~brdfactor.factor.FactoredBRDF`, a
     :class:`~brdfactor.render.materials.LambertMaterial` or a
@@ -204,7 +209,7 @@ class Renderer:
 
     def __init__(self, *, texture_format: str | None = DEFAULT_TEXTURE_FORMAT, hdr_format: str = "rgba16float",
                  msaa: int = 1, cull: str = "back", device=None, env_taps=1, env_diffuse: str = "sh",
-                 env_method: str = "auto"):
+                 env_method: str = "auto", env_rows: int = DEFAULT_HEIGHT):
 
         self.wgpu = require("wgpu", "GPU rendering")
         if texture_format is not None and texture_format not in TEXTURE_FORMATS:
@@ -229,6 +234,7 @@ class Renderer:
         self._lights_buf = None
         self._wait_mode = None
         self._env_options = (env_taps, env_diffuse, env_method)
+        self.env_rows = check_rows(env_rows)
         self._env_binder = None
         self._lightings = {}
         self._frame_buf = self.device.create_buffer(
@@ -430,7 +436,7 @@ class Renderer:
         key = env if isinstance(env, str) else id(env)
         hit = self._lightings.get(key)
         if hit is None or hit[0] is not env:
-            hit = (env, prepare_environment(env))
+            hit = (env, prepare_environment(env, height=self.env_rows))
             if len(self._lightings) > 8:
                 self._lightings.clear()
             self._lightings[key] = hit
@@ -445,7 +451,7 @@ class Renderer:
         """The GPU resources of environments and lobe tables (:class:`~brdfactor.render.ibl.envgpu.EnvBinder`)."""
         if self._env_binder is None:
             taps, diffuse, method = self._env_options
-            self._env_binder = EnvBinder(self.device, taps=taps, diffuse=diffuse, method=method)
+            self._env_binder = EnvBinder(self.device, taps=taps, diffuse=diffuse, method=method, rows=self.env_rows)
         return self._env_binder
 
     # ------------------------------------------------------------------ per frame

@@ -13,6 +13,7 @@ import numpy as np
 from ..._optional import require
 from .ggx import DFG_RES, GGX_LAYERS, dfg_table, ggx_stack
 from .shading import ENV_UNIFORM_BYTES, env_kind, env_uniform, table_views
+from .prefilter import DEFAULT_HEIGHT
 from .tables import fit_env_table
 
 #: float16 range: prefiltered radiance above it is clipped on upload
@@ -30,10 +31,10 @@ def _rgba16(data: np.ndarray) -> np.ndarray:
 class EnvBinder:
     """Bind group 2 of the environment term for (material, environment) pairs."""
 
-    def __init__(self, device, *, taps=1, diffuse: str = "sh", method: str = "auto"):
+    def __init__(self, device, *, taps=1, diffuse: str = "sh", method: str = "auto", rows: int = DEFAULT_HEIGHT):
         self.wgpu = require("wgpu", "GPU rendering")
         self.device = device
-        self.taps, self.diffuse, self.method = taps, diffuse, method
+        self.taps, self.diffuse, self.method, self.rows = taps, diffuse, method, int(rows)
         self._layouts, self._tables, self._envs, self._groups = {}, {}, {}, {}
         self.layer_sampler = device.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="nearest",
                                                    address_mode_u="repeat", address_mode_v="clamp-to-edge",
@@ -61,7 +62,7 @@ class EnvBinder:
         key = (id(material), self.taps, self.method)
         hit = self._tables.get(key)
         if hit is None or hit[0] is not material:
-            table = fit_env_table(material, taps=self.taps, method=self.method)
+            table = fit_env_table(material, taps=self.taps, method=self.method, rows=self.rows)
             hit = (material, table, [self._texture(t) for t in table.textures()])
             if len(self._tables) > 16:
                 self._tables.clear()

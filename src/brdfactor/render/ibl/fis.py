@@ -139,10 +139,10 @@ def hammersley(n: int) -> np.ndarray:
 
 
 def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RES,
-                  merge: float = MERGE_SCALE) -> FISTable:
+                  merge: float = MERGE_SCALE, rows: int = DEFAULT_HEIGHT) -> FISTable:
     """The fixed taps of *material* (a factored model with at least one h factor): the
     Hammersley pattern of *taps* points through its h densities' mixture, taps that read the
-    same texels merged (:func:`merge_groups`, *merge* filter radii; 0: none), and their
+    same texels of a *rows*-row stack merged (:func:`merge_groups`, *merge* filter radii; 0: none), and their
     weights tabulated on a ``view_res``² view map (module docstring)."""
     taps = int(taps)
     if not 1 <= taps <= MAX_TAPS or not 2 <= int(view_res) <= 128:
@@ -171,19 +171,19 @@ def fit_fis_table(material, taps: int = FIS_TAPS, *, view_res: int = FIS_VIEW_RE
         raise InputError("every tap of the half-vector density failed (an empty texture?)")
     h = h[ok] / np.linalg.norm(h[ok], axis=1, keepdims=True)
     omega_h = 1.0 / (taps * p_h[ok])
-    groups = merge_groups(h, omega_h, merge)
+    groups = merge_groups(h, omega_h, merge, rows)
     weights = tap_weights(material, h, omega_h, int(view_res), groups)
     h_bar, omega_bar = (np.array(x) for x in zip(*(_merged(h, omega_h, g) for g in groups)))
     return FISTable(h=h_bar, log2_omega=np.log2(omega_bar), weights=weights, pattern=taps)
 
 
-def merge_groups(h: np.ndarray, omega_h: np.ndarray, scale: float = MERGE_SCALE) -> list:
-    """Taps that read the same texels, as index arrays (module docstring): sharpest first,
-    each unassigned tap gathers the unassigned ones within *scale* times its filter's
-    h-space radius. ``scale=0``: every tap alone."""
+def merge_groups(h: np.ndarray, omega_h: np.ndarray, scale: float = MERGE_SCALE, rows: int = DEFAULT_HEIGHT) -> list:
+    """Taps that read the same texels of a *rows*-row stack, as index arrays (module
+    docstring): sharpest first, each unassigned tap gathers the unassigned ones within
+    *scale* times its filter's h-space radius. ``scale=0``: every tap alone."""
     if not scale > 0:
         return [np.array([j]) for j in range(h.shape[0])]
-    sigma_texel = (np.pi / DEFAULT_HEIGHT) / np.sqrt(12.0)
+    sigma_texel = (np.pi / int(rows)) / np.sqrt(12.0)
     n = np.clip(2.0 * np.pi / (2.0 * omega_h) - 1.0, 1.0, EXPONENTS[-1])   # ωo·h = 1/2
     radius = float(scale) * 0.5 * np.sqrt(1.0 / n + sigma_texel ** 2)
     free = np.ones(h.shape[0], dtype=bool)

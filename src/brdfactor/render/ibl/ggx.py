@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .prefilter import convolve
+from .prefilter import filtered_layers
 
 #: roughness layers of the prefiltered GGX stack (layer k: r = k / (GGX_LAYERS - 1))
 GGX_LAYERS = 8
@@ -43,10 +43,12 @@ def ggx_kernel(roughness: float):
 
 def ggx_stack(pixels: np.ndarray, layers: int = GGX_LAYERS) -> np.ndarray:
     """``(layers, H, 2H, 3)`` float32: layer 0 the map itself (a mirror), layer k the map
-    filtered with :func:`ggx_kernel` of roughness ``k / (layers - 1)``."""
-    out = [np.asarray(pixels, dtype=np.float64)]
-    out += [convolve(pixels, ggx_kernel(k / (layers - 1)), np.pi / 2) for k in range(1, layers)]
-    return np.stack(out).astype(np.float32)
+    filtered with :func:`ggx_kernel` of roughness ``k / (layers - 1)`` (above the default rows,
+    each at the rows its lobe needs, :func:`~.prefilter.filtered_layers`: a lobe of
+    σ ≈ √2 α about the mirror direction)."""
+    rough = [k / (layers - 1) for k in range(1, layers)]
+    return filtered_layers(pixels, [(None, 0.0, 0.0)] + [(ggx_kernel(r), np.pi / 2, np.sqrt(2.0) * max(r, 0.02) ** 2)
+                                                         for r in rough])
 
 
 def dfg_table(res: int = DFG_RES, n: int = DFG_QUADRATURE) -> np.ndarray:

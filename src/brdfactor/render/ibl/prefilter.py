@@ -16,6 +16,17 @@ to sum to 1, so a constant environment stays exactly constant (the white furnace
 :math:`K_n(\cos\gamma) = \tfrac{n+1}{2\pi}\max(\cos\gamma, 0)^n`, one layer per exponent of
 :data:`EXPONENTS`: layer 0 (:math:`n = 1`) is the irradiance divided by π, the diffuse
 term; the sharper layers are the specular lobes of :mod:`.lobes`.
+
+**Rows.** A stack of more rows than :data:`DEFAULT_HEIGHT` (``prepare_environment(height=…)``,
+``--env-rows``) filters each layer only at the rows its lobe needs (:func:`filter_rows`: the
+default rows, doubled while the lobe's width is under :data:`TEXELS_PER_SIGMA` texels) and
+grows it to the stack's rows bilinearly, so a broad layer costs what it costs at the default
+rows (the map is shrunk area-weighted, exactly: the row and column edges nest). Why more
+rows: the default's 1.4° texels blur what a sharp lobe reflects. Measured on the RGL
+chm_orange's `fit --auto` model (sphere, royal_esplanade, against Monte Carlo): FIS with the
+BRDF evaluated at 1024 taps scores 33.9 / 35.8 / 36.7 dB with 128 / 256 / 512 rows, its
+128-tap table 32.9 / 34.2 / 34.7; Neural-BRDF aluminium's auto model's table 38.9 → 40.1 dB
+with 256 rows.
 """
 from __future__ import annotations
 
@@ -36,6 +47,11 @@ LOBE_EXPONENTS = EXPONENTS[:11]
 #: sharpest layer (n = 1024, σ ≈ 1.8°) spans about 1.3 texels, the sharper ones of the FIS
 #: taps less than one (bilinear between texel centres)
 DEFAULT_HEIGHT = 128
+#: the most rows of a stack (a 1024-row stack of 15 layers is 252 MB as rgba16float)
+MAX_HEIGHT = 1024
+#: a layer is filtered at rows whose texels' RMS width is at most 1/this of its lobe's σ (a 0.5° disc
+#: under n = 2^12: -55 / -19 / -5 % at its centre with 128 / 256 / 512 rows, 9 texels a σ at 512)
+TEXELS_PER_SIGMA = 8.0
 #: output rows convolved at once (bounds the temporary (rows, H, W) kernel arrays)
 _ROWS = 16
 
@@ -111,10 +127,45 @@ def phong_support(exponent: float, eps: float = 1e-7) -> float:
     return float(min(np.arccos(eps ** (1.0 / float(exponent))), np.pi / 2))
 
 
+def phong_sigma(exponent: float) -> float:
+    r"""The lobe's width per axis (rad): :math:`\cos^n\gamma \approx e^{-n\gamma^2/2}`, σ = 1/√n."""
+    return 1.0 / np.sqrt(float(exponent))
+
+
+def filter_rows(sigma: float, height: int) -> int:
+    r"""The rows a layer of lobe width *sigma* (rad) is filtered at in a stack of *height* rows:
+    *height* when it is at most :data:`DEFAULT_HEIGHT`, else :data:`DEFAULT_HEIGHT` doubled
+    while a texel's RMS width :math:`\pi / (\text{rows}\sqrt{12})` exceeds
+    σ / :data:`TEXELS_PER_SIGMA`, at most *height* (module docstring)."""
+    height = int(height)
+    rows = min(DEFAULT_HEIGHT, height)
+    while rows < height and np.pi / (rows * np.sqrt(12.0)) > float(sigma) / TEXELS_PER_SIGMA:
+        rows *= 2
+    return min(rows, height)
+
+
+def filtered_layers(pixels: np.ndarray, filters) -> np.ndarray:
+    """``(L, H, 2H, 3)`` float32: the unrotated map *pixels* ``(H, 2H, 3)`` convolved with each
+    of *filters*, ``(kernel, support, sigma)`` (:func:`convolve`; kernel None: the map itself),
+    each at :func:`filter_rows` of its *sigma* and grown to *H* rows (module docstring)."""
+    p = np.asarray(pixels, dtype=np.float64)
+    h = p.shape[0]
+    shrunk = {h: p}
+    out = []
+    for kernel, support, sigma in filters:
+        rows = filter_rows(sigma, h)
+        if rows not in shrunk:
+            shrunk[rows] = resample(EnvMap(p.astype(np.float32)), rows)
+        layer = shrunk[rows] if kernel is None else convolve(shrunk[rows], kernel, support)
+        out.append(layer if rows == h else resample(EnvMap(layer.astype(np.float32)), h))
+    return np.stack(out).astype(np.float32)
+
+
 def phong_stack(pixels: np.ndarray, exponents=EXPONENTS) -> np.ndarray:
     """The layers ``(L, H, 2H, 3)`` float32 of an unrotated map ``(H, 2H, 3)`` (e.g. from
-    :func:`resample`) filtered with the normalised clamped cosine powers of *exponents*."""
-    return np.stack([convolve(pixels, phong_kernel(n), phong_support(n)) for n in exponents]).astype(np.float32)
+    :func:`resample`) filtered with the normalised clamped cosine powers of *exponents*
+    (above :data:`DEFAULT_HEIGHT` rows, each at the rows it needs: :func:`filtered_layers`)."""
+    return filtered_layers(pixels, [(phong_kernel(n), phong_support(n), phong_sigma(n)) for n in exponents])
 
 
 def lookup(image: np.ndarray, directions: np.ndarray) -> np.ndarray:

@@ -85,6 +85,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ...errors import InputError
 from ...factor.model import FactoredBRDF
 from ..envmaps import get_envmap, rotation_y
 from ..reference import shade_points
@@ -93,7 +94,7 @@ from .fis import fis_gather
 from .lights import as_lights, extract_key_lights
 from .lobes import TAP_OFFSETS
 from .montecarlo import shading_points
-from .prefilter import DEFAULT_HEIGHT, EXPONENTS, lookup, lookup_layers, phong_stack, resample
+from .prefilter import DEFAULT_HEIGHT, EXPONENTS, MAX_HEIGHT, lookup, lookup_layers, phong_stack, resample
 
 #: how the diffuse part gathers the environment: the n = 1 layer (exact irradiance up to
 #: the texels) or nine SH coefficients (Ramamoorthi & Hanrahan 2001)
@@ -148,7 +149,10 @@ class EnvLighting:
 def prepare_environment(env, *, height: int = DEFAULT_HEIGHT, key_lights: bool = True, rotate=None,
                         intensity=None) -> EnvLighting:
     """An :class:`EnvLighting` from an environment spec or :class:`EnvMap` (``rotate`` and
-    ``intensity`` as :func:`~brdfactor.render.envmaps.get_envmap` takes them)."""
+    ``intensity`` as :func:`~brdfactor.render.envmaps.get_envmap` takes them), its layers
+    *height* rows (:func:`check_rows`; more than the default: sharper reflections,
+    :mod:`.prefilter`)."""
+    height = check_rows(height)
     env = get_envmap(env, rotate=rotate, intensity=intensity)
     residual, sources = extract_key_lights(env) if key_lights else (env, [])
     pixels = resample(residual, height)
@@ -156,6 +160,18 @@ def prepare_environment(env, *, height: int = DEFAULT_HEIGHT, key_lights: bool =
     coeffs = sh.project(pixels)
     return EnvLighting(name=env.name or "environment", rotation=env.rotation, stack=stack, sh=coeffs,
                        sources=sources, pixels=pixels.astype(np.float32))
+
+
+def check_rows(height) -> int:
+    """*height* as the rows of a prefiltered stack: a power of two from 16 to
+    :data:`~.prefilter.MAX_HEIGHT`, else an :class:`~brdfactor.errors.InputError`."""
+    try:
+        rows = int(height)
+    except (TypeError, ValueError):
+        rows = 0
+    if rows != height or not 16 <= rows <= MAX_HEIGHT or rows & (rows - 1):
+        raise InputError(f"environment rows must be a power of two from 16 to {MAX_HEIGHT}, got {height!r}")
+    return rows
 
 
 def gather(lighting: EnvLighting, table, frames, wo: np.ndarray, diffuse: str = "sh") -> np.ndarray:
@@ -207,4 +223,4 @@ def shade_environment(gbuffer, camera, material, lighting: EnvLighting, table, *
     return out.reshape(mask.shape + (3,))
 
 
-__all__ = ["EnvLighting", "prepare_environment", "shade_environment", "gather", "DIFFUSE_MODES", "EXPONENTS"]
+__all__ = ["EnvLighting", "prepare_environment", "check_rows", "shade_environment", "gather", "DIFFUSE_MODES", "EXPONENTS"]

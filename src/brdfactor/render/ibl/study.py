@@ -62,6 +62,7 @@ from .factored import FactoredSampler
 from .lights import median_cut
 from .lobefit import fit_view_table
 from .montecarlo import integrate_gbuffer, integrate_until
+from .prefilter import DEFAULT_HEIGHT
 from .realtime import prepare_environment, shade_environment
 
 #: name -> source spec (paths under the shared data folder)
@@ -208,10 +209,11 @@ def figures(ref, test, mask, stderr=None) -> dict:
     return out
 
 
-def _variants(gb, cam, fac, env, ref, mask, stderr) -> dict:
-    """CPU twins of the other real-time variants, and median-cut lights, against *ref*."""
+def _variants(gb, cam, fac, env, ref, mask, stderr, rows: int = DEFAULT_HEIGHT) -> dict:
+    """CPU twins of the other real-time variants, and median-cut lights, against *ref*
+    (the layers *rows* rows)."""
     out = {}
-    lit = {True: prepare_environment(env), False: prepare_environment(env, key_lights=False)}
+    lit = {True: prepare_environment(env, height=rows), False: prepare_environment(env, key_lights=False, height=rows)}
     for taps in (1, 4):
         table = fit_view_table(fac, taps=taps)
         for keys in (True, False):
@@ -330,7 +332,7 @@ def study_case(renderer, fac, exact, mesh, env: str, *, size: int = 96, guides=N
                  "realtime_vs_mc": figures(mc_fac.radiance, rt, m, stderr=mc_fac.stderr),
                  "gpu_vs_cpu": image_figures(twin, rt, m)})
     if variants:
-        case["variants"] = _variants(gb, cam, fac, env, mc_fac.radiance, m, mc_fac.stderr)
+        case["variants"] = _variants(gb, cam, fac, env, mc_fac.radiance, m, mc_fac.stderr, renderer.env_rows)
     case["targets"] = targets(case)
     return case
 
@@ -361,7 +363,8 @@ def parse_sizes(text: str, meshes) -> dict:
 
 
 def run(out: str, materials=None, envs=ENVIRONMENTS, meshes=None, *, models=("pqp32",), sizes=None,
-        cache: str | None = None, variants: bool = True, renderer=None, **mc) -> dict:
+        cache: str | None = None, variants: bool = True, renderer=None, env_rows: int = DEFAULT_HEIGHT,
+        **mc) -> dict:
     """The whole study, written to *out* (JSON) after every case.
 
     Parameters
@@ -385,14 +388,16 @@ def run(out: str, materials=None, envs=ENVIRONMENTS, meshes=None, *, models=("pq
     variants : bool
         Also measure the other real-time variants.
     renderer : Renderer, optional
-        The GPU renderer (default: a new one, ``rgba32float`` HDR output).
+        The GPU renderer (default: a new one, ``rgba32float`` HDR output, *env_rows*).
+    env_rows : int
+        Rows of the prefiltered layers of a new renderer (``Renderer(env_rows=…)``).
     """
     exact_sampler, noise, max_spp, max_spp_exact = mc_options(**mc)
     materials, meshes = list(materials or MATERIALS), list(meshes or MESHES)
     exact_guides(exact_sampler, {m: None for m in MODELS}, None)  # checks the name
     sizes = sizes or {m: 96 for m in meshes}
-    renderer = renderer or Renderer(hdr_format="rgba32float")
-    options = {"models": list(models), "sizes": sizes, "noise": noise, "max_spp": max_spp,
+    renderer = renderer or Renderer(hdr_format="rgba32float", env_rows=env_rows)
+    options = {"models": list(models), "sizes": sizes, "env_rows": renderer.env_rows, "noise": noise, "max_spp": max_spp,
                "max_spp_exact": max_spp_exact or max_spp, "exact_sampler": exact_sampler,
                "exact_cosine_share": EXACT_COSINE_SHARE, "variants": variants}
     result, memo = {"options": options, "models": {}, "cases": {}}, {}
@@ -527,11 +532,14 @@ def main(argv=None) -> int:
     p.add_argument("--cache", metavar="DIR", help="keep fitted models (.bfac) and Monte Carlo images here")
     p.add_argument("--no-variants", action="store_true", help="skip the other real-time variants")
     p.add_argument("--summary", metavar="FILE.md", help="also write the tables as Markdown")
+    p.add_argument("--env-rows", type=int, default=DEFAULT_HEIGHT,
+                   help=f"rows of the prefiltered layers (default {DEFAULT_HEIGHT})")
     a = p.parse_args(argv)
     meshes = a.meshes.split(",")
     result = run(a.out, a.materials.split(","), a.envs.split(","), meshes, models=a.model.split(","),
                  sizes=parse_sizes(a.size, meshes), cache=a.cache, exact_sampler=a.exact_sampler, noise=a.noise,
-                 max_spp=a.max_spp, max_spp_exact=a.max_spp_exact, variants=not a.no_variants)
+                 max_spp=a.max_spp, max_spp_exact=a.max_spp_exact, variants=not a.no_variants,
+                 env_rows=a.env_rows)
     if a.summary:
         write_text_atomic(a.summary, summary_markdown(result))
     return 0

@@ -44,7 +44,7 @@ from ..envmaps import EnvMap
 from .fis import fis_gather, fit_fis_table
 from .lobefit import fit_view_table, lobe_samples, view_quadrature
 from .lobes import view_directions
-from .prefilter import lookup
+from .prefilter import DEFAULT_HEIGHT, lookup
 from .realtime import gather, prepare_environment
 
 METHODS = ("auto", "lobe", "fis")
@@ -119,16 +119,18 @@ def probe_scores(material, tables: dict, lighting=None) -> dict:
     return out
 
 
-def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | None = None):
+def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | None = None,
+                  rows: int = DEFAULT_HEIGHT):
     """The table of *material* for real-time environment lighting by *method*
     (:data:`METHODS`): a :class:`~.lobes.ViewTable` (``taps``: 1, 4 or ``"auto"``) or a
     :class:`~.fis.FISTable` (``fis_taps`` taps; default: the best on the probe among
     :data:`FIS_TAP_CHOICES`). The returned table's ``probe`` attribute holds the scores
-    of the candidates, when a probe chose."""
+    of the candidates, when a probe chose. *rows*: of the stack the FIS taps will read (their
+    merging, :func:`~.fis.merge_groups`)."""
     if method not in METHODS:
         raise unknown_choice("environment lighting method", method, METHODS)
     if method == "fis" and fis_taps is not None:
-        return fit_fis_table(material, fis_taps)
+        return fit_fis_table(material, fis_taps, rows=rows)
     candidates = {}
     if method in ("auto", "lobe"):
         candidates["lobe"] = fit_view_table(material, taps=taps)
@@ -136,7 +138,7 @@ def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | Non
         return candidates["lobe"]
     taps_tried = (fis_taps,) if fis_taps is not None else FIS_TAP_CHOICES
     try:
-        candidates.update({f"fis{n}": fit_fis_table(material, n) for n in taps_tried})
+        candidates.update({f"fis{n}": fit_fis_table(material, n, rows=rows) for n in taps_tried})
     except InputError:   # no h factor, or an h density of zeros: no FIS for this model
         if method == "fis":
             raise

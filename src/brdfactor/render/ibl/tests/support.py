@@ -28,6 +28,7 @@ TOL_IBL = {
     "agree_sigma": 4.5,         # two unbiased estimates of an image mean: |a - b| <= this x σ_diff
     "pixel_z2_band": (0.7, 1.4),  # mean z² per pixel of two estimators with well-behaved tails
     "variance_ratio": 3.0,      # cosine / factored mean pixel variance at equal spp (glossy, white env)
+    "sharp_layer_rel": 0.1,     # a 512-row n = 2^12 layer against its closed form for a 0.5° disc
 }
 
 #: Mitsuba's χ² defaults: vertical resolution (cells in cos θ; φ gets half) and sub-grid per cell

@@ -9,7 +9,7 @@ import pytest
 from brdfactor.errors import InputError, UnknownChoiceError
 from brdfactor.factor.layout import Layout
 from brdfactor.factor.model import FactoredBRDF
-from brdfactor.render.envmaps import EnvMap, get_envmap, rotation_y
+from brdfactor.render.envmaps import EnvMap, get_envmap, rotation_y, uv_to_direction
 from brdfactor.render.envmaps.builtin import SUN_DIRECTION
 from brdfactor.render.ibl import integrate_until, sh
 from brdfactor.render.ibl.compare import image_figures
@@ -18,14 +18,17 @@ from brdfactor.render.ibl.lights import extract_key_lights, median_cut
 from brdfactor.render.ibl.lobefit import fit_view_table
 from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
 from brdfactor.render.ibl.montecarlo import shading_points
-from brdfactor.render.ibl.prefilter import convolve, phong_kernel, resample
+from brdfactor.render.ibl.fis import merge_groups
+from brdfactor.render.ibl.prefilter import (DEFAULT_HEIGHT, EXPONENTS, convolve, filter_rows, lookup,
+                                           phong_kernel, phong_stack, resample)
+from brdfactor.render.ibl.realtime import check_rows
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
 from brdfactor.render.ibl.tables import PROBE_TOLERANCE_DB, fit_env_table, probe_environment
 from brdfactor.render.reference import raytrace_sphere_gbuffer
 from brdfactor.render.scene import Camera, GBuffer
 from brdfactor.testing import TOL
 
-from .support import heavy_tailed_model
+from .support import TOL_IBL, heavy_tailed_model
 
 
 
@@ -41,6 +44,51 @@ def test_white_stays_white_through_the_prefilter():
     n = np.random.default_rng(0).normal(size=(50, 3))
     np.testing.assert_allclose(sh.irradiance(coeffs, n / np.linalg.norm(n, axis=1, keepdims=True)), np.pi,
                                rtol=TOL["env_exact"])
+
+
+def test_more_rows_keep_the_default_layers_and_resolve_the_sharp_ones():
+    r"""A stack of more rows filters each layer at the rows its lobe needs: the broad layers are
+    the default stack's, grown; white stays white; and a sharp layer's answer for a small disc
+    light, :math:`P_n(\mathbf d) = L\,(1 - \cos^{n+1}\rho)` at the disc's centre (the
+    normalised clamped cosine integrated over a cap of radius ρ), is approached as the rows grow."""
+    assert [filter_rows(1.0 / np.sqrt(n), 64) for n in EXPONENTS] == [64] * len(EXPONENTS)
+    assert [filter_rows(1.0 / np.sqrt(n), DEFAULT_HEIGHT) for n in EXPONENTS] == [DEFAULT_HEIGHT] * len(EXPONENTS)
+    rows = [filter_rows(1.0 / np.sqrt(n), 512) for n in EXPONENTS]
+    assert rows[:9] == [DEFAULT_HEIGHT] * 9 and rows[9:] == [256, 256, 512, 512, 512, 512]
+    white = phong_stack(np.ones((256, 512, 3)))
+    np.testing.assert_allclose(white, 1.0, atol=10 * TOL["env_exact"] + 1e-6)   # float32 layers
+    # a disc of radius ρ = 0.5° on the equator, rasterised at 2048 rows with 8 x 8 sub-samples
+    rho, n, h = np.radians(0.5), 2.0 ** 12, 2048
+    pix = np.zeros((h, 2 * h, 3))
+    i0, i1, j0, j1 = h // 2 - 12, h // 2 + 12, h - 12, h + 12   # the texels around (θ, φ) = (90°, 180°)
+    s = (np.arange(8) + 0.5) / 8
+    ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1), indexing="ij")
+    v = (ii[..., None, None] + s[:, None]) / h
+    u = (jj[..., None, None] + s[None, :]) / (2 * h)
+    d = uv_to_direction(*np.broadcast_arrays(u, v))
+    centre = uv_to_direction(np.array(0.5), np.array(0.5))
+    pix[i0:i1, j0:j1] = ((d @ centre) >= np.cos(rho)).mean(axis=(2, 3))[..., None]
+    exact = 1.0 - np.cos(rho) ** (n + 1)
+    errors = []
+    for rows in (128, 256, 512):
+        layers = phong_stack(resample(EnvMap(pix.astype(np.float32)), rows), exponents=[n])
+        assert layers.shape == (1, rows, 2 * rows, 3)
+        errors.append(abs(lookup(layers[0], centre[None])[0, 0] / exact - 1.0))
+    print("disc, n = 2^12: relative error at 128 / 256 / 512 rows", [f"{e:.3f}" for e in errors])
+    assert errors[0] > errors[1] > errors[2] and errors[2] < TOL_IBL["sharp_layer_rel"]
+    with pytest.raises(InputError, match="power of two"):
+        check_rows(100)
+    with pytest.raises(InputError, match="power of two"):
+        check_rows(2048)
+    assert check_rows(256) == 256
+
+
+def test_fis_taps_merge_less_on_finer_rows():
+    """Taps are merged when they read the same texels: finer rows separate more of them."""
+    t = fit_fis_table(heavy_tailed_model(), 128, merge=0)
+    h, omega = t.read()[:2]
+    coarse, fine = (len(merge_groups(h, omega, 1.0, rows)) for rows in (64, 1024))
+    assert coarse < fine <= h.shape[0]
 
 
 def test_resampling_keeps_the_power():

@@ -98,6 +98,24 @@ def test_fis_on_the_gpu_matches_its_cpu_twin(renderer, sky):
     assert renderer.env_binder().nbytes(model, sky)["fis_taps"] == table.nbytes == 8 * table.taps * (1 + FIS_VIEW_RES ** 2)
 
 
+def test_a_stack_of_more_rows_on_the_gpu_matches_its_cpu_twin(renderer):
+    """``env_rows``: the GPU reads the finer layers (and the taps merged for them) as the CPU twin does."""
+    from brdfactor.render.renderer import Renderer
+
+    r = Renderer(hdr_format="rgba32float", device=renderer.device, env_rows=256)
+    sky = r.lighting("sky")
+    assert sky.stack.shape[1:3] == (256, 512)
+    model = heavy_tailed_model()
+    mesh, cam = uv_sphere(), camera(96)
+    res = r.render(mesh, model, cam, [], env=sky)
+    table = r.env_binder().table(model)[0]
+    gb = r.gbuffer(mesh, cam)
+    cpu = shade_environment(gb, cam, model, sky, table, quantize=model.storage_8bit)
+    got = _display_psnr(cpu, res.hdr, gb.mask)
+    print(f"256 rows, {table.method}: GPU vs CPU {got:.1f} dB")
+    assert got >= TOL["gpu_cpu_psnr"]
+
+
 def _turned(mesh: Mesh, degrees: float) -> Mesh:
     r = rotation_y(degrees).astype(np.float32)
     return Mesh(mesh.positions @ r.T, mesh.normals @ r.T, mesh.tangents @ r.T, mesh.faces, name=mesh.name)

@@ -104,10 +104,11 @@ def test_study_main_passes_its_options(tmp_path, monkeypatch):
     assert study.main(["-o", "x.json", "--materials", "satin", "--meshes", "sphere,venus", "--envs", "sky",
                        "--model", "pqp32,auto", "--size", "sphere=16,venus=24", "--noise", "0.5",
                        "--max-spp", "8", "--max-spp-exact", "16", "--exact-sampler", "cosine", "--cache", "c",
-                       "--no-variants", "--summary", str(md)]) == 0
+                       "--no-variants", "--summary", str(md), "--env-rows", "256"]) == 0
     assert seen == {"out": "x.json", "materials": ["satin"], "envs": ["sky"], "meshes": ["sphere", "venus"],
                     "models": ["pqp32", "auto"], "sizes": {"sphere": 16, "venus": 24}, "cache": "c",
-                    "exact_sampler": "cosine", "noise": 0.5, "max_spp": 8, "max_spp_exact": 16, "variants": False}
+                    "exact_sampler": "cosine", "noise": 0.5, "max_spp": 8, "max_spp_exact": 16, "variants": False,
+                    "env_rows": 256}
     assert md.read_text().startswith("Options:")
 
 
