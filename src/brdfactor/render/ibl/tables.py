@@ -8,15 +8,21 @@ r"""The real-time table of a factored material under an environment: a lobe tabl
 ``"fis"``
     filtered importance sampling with the model's own half-vector densities (:mod:`.fis`;
     two small textures (the taps and their weights tabulated over the view), 2N lookups a
-    pixel and no BRDF evaluation; N the probe's choice
-    among :data:`FIS_TAP_CHOICES`, as for ``"auto"``);
+    pixel and no BRDF evaluation; N the most of :data:`FIS_TAP_CHOICES`, 128, before merging);
 ``"auto"`` (the default)
     the lobe table when its score on a *probe* is within :data:`PROBE_TOLERANCE_DB` of the best
-    of FIS with 32, 64 or 128 taps, else the best of those (ties within :data:`PROBE_TIE_DB` to
-    the most taps; :func:`probe_scores`): the PSNR,
+    of FIS with 32, 64 or 128 taps, else FIS with the most taps (:func:`probe_scores`): the PSNR,
     tone-mapped, of the real-time estimate against the exact lighting integral at
     :data:`PROBE_CONFIGS` view directions in random shading frames under
     :func:`probe_environment`. A model without an h factor has no FIS.
+
+Why the most taps and not the probe's best count: FIS is consistent (more taps never err more
+in expectation), and the probe's own reference cannot rank close counts. Its FIS scores are
+20–27 dB where the same tables score 32–45 dB against Monte Carlo, and it ranked 64 taps over
+128 for six of seven RGL `fit --auto` models, by 0.0–1.3 dB. Against Monte Carlo (sphere, the
+four maps) RGL chm_orange's auto model scored 31.6–34.2 dB with the 64 taps the probe chose,
+32.9–36.8 with 128 (34.1–36.9 with 256 rows), and chm_mint's 32.5 against 34.9 dB under
+royal_esplanade.
 
 FIS with N taps is a consistent estimator of the lighting integral: it converges to the Monte
 Carlo answer as N grows, at 2N lookups a pixel; the lobe table costs one layer lookup
@@ -53,12 +59,6 @@ FIS_TAP_CHOICES = (32, 64, 128)
 #: ``"auto"`` keeps the lobe table within this of the best probe score (dB); beyond it, FIS
 #: with the best score (with tabulated weights a tap costs two lookups: quality first)
 PROBE_TOLERANCE_DB = 2.0
-#: FIS tap counts whose probe scores are within this (dB) of the best count as tied, and the
-#: tie goes to the most taps: FIS is consistent, more taps never err more in expectation, while
-#: the probe's own reference can rank close counts wrongly (RGL chm_mint's auto model: 64 taps
-#: 25.0 dB, 128 taps 24.7 on the probe; against Monte Carlo, sphere under royal_esplanade,
-#: 32.5 and 34.9 dB)
-PROBE_TIE_DB = 0.5
 #: view directions of the probe (the texel centres of an 8 x 8 view map), each in a random frame
 PROBE_CONFIGS = 64
 #: discs of the probe environment, their radii (degrees), its rows, and the seed
@@ -123,14 +123,13 @@ def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | Non
                   rows: int = DEFAULT_HEIGHT):
     """The table of *material* for real-time environment lighting by *method*
     (:data:`METHODS`): a :class:`~.lobes.ViewTable` (``taps``: 1, 4 or ``"auto"``) or a
-    :class:`~.fis.FISTable` (``fis_taps`` taps; default: the best on the probe among
-    :data:`FIS_TAP_CHOICES`). The returned table's ``probe`` attribute holds the scores
-    of the candidates, when a probe chose. *rows*: of the stack the FIS taps will read (their
-    merging, :func:`~.fis.merge_groups`)."""
+    :class:`~.fis.FISTable` (``fis_taps`` taps; default: the most of :data:`FIS_TAP_CHOICES`).
+    The returned table's ``probe`` attribute holds the scores of the candidates, when a probe
+    chose. *rows*: of the stack the FIS taps will read (their merging, :func:`~.fis.merge_groups`)."""
     if method not in METHODS:
         raise unknown_choice("environment lighting method", method, METHODS)
-    if method == "fis" and fis_taps is not None:
-        return fit_fis_table(material, fis_taps, rows=rows)
+    if method == "fis":
+        return fit_fis_table(material, fis_taps or max(FIS_TAP_CHOICES), rows=rows)
     candidates = {}
     if method in ("auto", "lobe"):
         candidates["lobe"] = fit_view_table(material, taps=taps)
@@ -140,17 +139,12 @@ def fit_env_table(material, *, taps=1, method: str = "auto", fis_taps: int | Non
     try:
         candidates.update({f"fis{n}": fit_fis_table(material, n, rows=rows) for n in taps_tried})
     except InputError:   # no h factor, or an h density of zeros: no FIS for this model
-        if method == "fis":
-            raise
         return candidates["lobe"]
     scores = probe_scores(material, candidates)
-    best = max(scores.values())
-    if "lobe" in scores and scores["lobe"] >= best - PROBE_TOLERANCE_DB:
+    if scores["lobe"] >= max(scores.values()) - PROBE_TOLERANCE_DB:
         name = "lobe"   # the cheapest, and close enough
-    else:
-        fis = [k for k in candidates if k != "lobe"]
-        top = max(scores[k] for k in fis)
-        name = max((k for k in fis if scores[k] >= top - PROBE_TIE_DB), key=lambda k: candidates[k].pattern)
+    else:                # FIS is consistent: the most taps (module docstring)
+        name = max((k for k in candidates if k != "lobe"), key=lambda k: candidates[k].pattern)
     chosen = candidates[name]
     chosen.probe = scores
     return chosen

@@ -23,7 +23,7 @@ from brdfactor.render.ibl.prefilter import (DEFAULT_HEIGHT, EXPONENTS, convolve,
                                            phong_kernel, phong_stack, resample)
 from brdfactor.render.ibl.realtime import check_rows
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
-from brdfactor.render.ibl.tables import PROBE_TOLERANCE_DB, fit_env_table, probe_environment
+from brdfactor.render.ibl.tables import FIS_TAP_CHOICES, PROBE_TOLERANCE_DB, fit_env_table, probe_environment
 from brdfactor.render.reference import raytrace_sphere_gbuffer
 from brdfactor.render.scene import Camera, GBuffer
 from brdfactor.testing import TOL
@@ -223,7 +223,7 @@ def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic, satin
     sharp = fit_env_table(heavy_tailed_model())
     best = max(sharp.probe.values())
     assert isinstance(sharp, FISTable) and sharp.probe["lobe"] < best - PROBE_TOLERANCE_DB
-    assert sharp.probe[f"fis{sharp.pattern}"] == best and sharp.taps <= sharp.pattern
+    assert sharp.pattern == max(FIS_TAP_CHOICES) and sharp.taps <= sharp.pattern
     broad = fit_env_table(satin)
     assert broad.method == "lobe" and broad.probe["lobe"] >= max(broad.probe.values()) - PROBE_TOLERANCE_DB
     assert fit_env_table(heavy_tailed_model(), method="lobe").method == "lobe"
@@ -238,9 +238,10 @@ def test_auto_lighting_method_takes_what_errs_less_on_the_probe(isotropic, satin
         fit_env_table(isotropic, method="sampled")
 
 
-def test_auto_choice_rule_ties_go_to_more_taps(monkeypatch):
-    """The rule on given probe scores: the lobe table within the tolerance of the best; else the
-    best FIS, tap counts within the tie margin counting as tied and going to the most taps."""
+def test_auto_choice_rule_fis_takes_the_most_taps(monkeypatch):
+    """The rule on given probe scores: the lobe table within the tolerance of the best; else FIS
+    with the most taps, whatever the probe says of the counts (FIS is consistent; the probe's
+    reference cannot rank close counts)."""
     from brdfactor.render.ibl import tables
 
     def choice(scores):
@@ -248,11 +249,11 @@ def test_auto_choice_rule_ties_go_to_more_taps(monkeypatch):
         t = tables.fit_env_table(heavy_tailed_model())
         return "lobe" if t.method == "lobe" else f"fis{t.pattern}"
 
-    tie = tables.PROBE_TIE_DB
-    assert choice({"lobe": 30.0, "fis32": 31.0, "fis64": 31.5, "fis128": 30.9}) == "lobe"
-    assert choice({"lobe": 20.0, "fis32": 25.0, "fis64": 25.0 + 0.6 * tie, "fis128": 25.0}) == "fis128"
-    assert choice({"lobe": 20.0, "fis32": 25.0, "fis64": 25.0 + 2.0 * tie, "fis128": 25.0}) == "fis64"
-    assert choice({"lobe": 20.0, "fis32": 30.0, "fis64": 25.0, "fis128": 25.0}) == "fis32"
+    tol = tables.PROBE_TOLERANCE_DB
+    assert choice({"lobe": 30.0, "fis32": 31.0, "fis64": 30.0 + 0.9 * tol, "fis128": 30.9}) == "lobe"
+    assert choice({"lobe": 20.0, "fis32": 25.0, "fis64": 25.0, "fis128": 25.0}) == "fis128"
+    assert choice({"lobe": 20.0, "fis32": 30.0, "fis64": 25.0, "fis128": 24.0}) == "fis128"
+    assert choice({"lobe": 30.0 - 1.1 * tol, "fis32": 30.0, "fis64": 20.0, "fis128": 20.0}) == "fis128"
 
 
 @pytest.mark.slow
