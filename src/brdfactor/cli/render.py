@@ -141,7 +141,7 @@ def register(sub):
                         "the lobe table unless FIS errs clearly less on a probe environment")
     p.add_argument("--env-rows", type=int, default=DEFAULT_HEIGHT, metavar="N",
                    help=f"rows of the prefiltered environment layers (a power of two, 16..{MAX_HEIGHT}; default "
-                        f"{DEFAULT_HEIGHT}, 1.4 degree texels): more keep sharper reflections, at 4x the memory per doubling")
+                        f"{DEFAULT_HEIGHT}, 0.7 degree texels): more keep sharper reflections, at 4x the memory per doubling")
     p.add_argument("--mc-noise", type=float, default=DEFAULT_NOISE, metavar="X",
                    help=f"Monte Carlo references under --env: relative pixel noise to reach (default {DEFAULT_NOISE})")
     p.add_argument("--mc-max-spp", type=int, default=DEFAULT_MAX_SPP, metavar="N",

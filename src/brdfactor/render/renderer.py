@@ -194,8 +194,8 @@ class Renderer:
         table, filtered importance sampling with the model's own h densities, or (default) FIS
         only where the lobe is sharper than the lobe table holds.
     env_rows : int
-        Rows of the prefiltered environment layers (a power of two, 16 to 1024; default 128,
-        1.4° texels): more rows keep sharper reflections, at 4 × the memory per doubling
+        Rows of the prefiltered environment layers (a power of two, 16 to 1024; default 256,
+        0.7° texels): more rows keep sharper reflections, at 4 × the memory per doubling
         (:mod:`brdfactor.render.ibl.prefilter`).
 
     Materials are a :class:`~brdfactor.factor.FactoredBRDF`, a

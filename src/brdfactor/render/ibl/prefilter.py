@@ -17,16 +17,18 @@ to sum to 1, so a constant environment stays exactly constant (the white furnace
 :data:`EXPONENTS`: layer 0 (:math:`n = 1`) is the irradiance divided by π, the diffuse
 term; the sharper layers are the specular lobes of :mod:`.lobes`.
 
-**Rows.** A stack of more rows than :data:`DEFAULT_HEIGHT` (``prepare_environment(height=…)``,
-``--env-rows``) filters each layer only at the rows its lobe needs (:func:`filter_rows`: the
-default rows, doubled while the lobe's width is under :data:`TEXELS_PER_SIGMA` texels) and
-grows it to the stack's rows bilinearly, so a broad layer costs what it costs at the default
-rows (the map is shrunk area-weighted, exactly: the row and column edges nest). Why more
-rows: the default's 1.4° texels blur what a sharp lobe reflects. Measured on the RGL
-chm_orange's `fit --auto` model (sphere, royal_esplanade, against Monte Carlo): FIS with the
-BRDF evaluated at 1024 taps scores 33.9 / 35.8 / 36.7 dB with 128 / 256 / 512 rows, its
-128-tap table 32.9 / 34.2 / 34.7; Neural-BRDF aluminium's auto model's table 38.9 → 40.1 dB
-with 256 rows.
+**Rows.** A stack of more rows than :data:`BASE_ROWS` (the default, :data:`DEFAULT_HEIGHT`;
+``prepare_environment(height=…)``, ``--env-rows``) filters each layer only at the rows its lobe
+needs (:func:`filter_rows`: :data:`BASE_ROWS`, doubled while the lobe's σ spans fewer than
+:data:`TEXELS_PER_SIGMA` texel RMS widths) and grows it to the stack's rows bilinearly, so a
+broad layer costs what it costs at the base rows (the map is shrunk area-weighted, exactly:
+the row and column edges nest). Why more rows: 128 rows' 1.4° texels blur what a sharp lobe
+reflects. Measured on the RGL chm_orange's `fit --auto` model (sphere, royal_esplanade,
+against Monte Carlo): FIS with the BRDF evaluated at 1024 taps scores 33.9 / 35.8 / 36.7 dB
+with 128 / 256 / 512 rows, its 128-tap table 32.9 / 34.1 / 34.7; over the study's 64 cases
+(``benchmarks/ibl-study-summary.md``) 256 rows against 128: −0.3 to +1.2 dB (Neural-BRDF
+aluminium's auto model +0.04 to +1.18, the lobe tables ±0.00), at the same frame rate on
+lavapipe and 4 × the memory (15.7 MB; prefiltering 2.5 s instead of 1.1 s for a 1k map).
 """
 from __future__ import annotations
 
@@ -36,17 +38,19 @@ from ...errors import InputError
 from ..envmaps import EnvMap, direction_to_uv, get_envmap, uv_to_direction
 
 #: the clamped-cosine exponents of the layers of :func:`phong_stack` (layer k: 2^k, up to
-#: n = 16384, σ ≈ 0.45°: the sharp taps of :mod:`.fis` need layers sharper than the 128-row
-#: texels, which bilinear lookups then resolve)
+#: n = 16384, σ ≈ 0.45°: the sharp taps of :mod:`.fis` need layers sharper than the texels,
+#: which bilinear lookups then resolve)
 EXPONENTS = 2.0 ** np.arange(15)
 #: the layers a lobe table fits (:mod:`.lobefit`, up to n = 1024): its one lobe per view loses more
 #: in the tails than it gains in the core from a sharper layer (measured on the aluminium fit:
 #: 26.9 dB with these, 24.7 / 23.9 dB with layers up to 2^12 / 2^14)
 LOBE_EXPONENTS = EXPONENTS[:11]
-#: rows of the prefiltered maps (columns: twice as many); 1.4° texels: the lobe tables'
-#: sharpest layer (n = 1024, σ ≈ 1.8°) spans about 1.3 texels, the sharper ones of the FIS
-#: taps less than one (bilinear between texel centres)
-DEFAULT_HEIGHT = 128
+#: rows every layer is filtered at, at least (columns: twice as many): 1.4° texels, which the
+#: broad layers (n <= 2^8, σ >= 3.6°) span 8 texel RMS widths of and more
+BASE_ROWS = 128
+#: rows of the prefiltered maps by default (module docstring): 0.7° texels, the layers from
+#: n = 2^9 up filtered at these rows, the broader ones at :data:`BASE_ROWS` and grown
+DEFAULT_HEIGHT = 256
 #: the most rows of a stack (a 1024-row stack of 15 layers is 252 MB as rgba16float)
 MAX_HEIGHT = 1024
 #: a layer is filtered at rows whose texels' RMS width is at most 1/this of its lobe's σ (a 0.5° disc
@@ -134,11 +138,11 @@ def phong_sigma(exponent: float) -> float:
 
 def filter_rows(sigma: float, height: int) -> int:
     r"""The rows a layer of lobe width *sigma* (rad) is filtered at in a stack of *height* rows:
-    *height* when it is at most :data:`DEFAULT_HEIGHT`, else :data:`DEFAULT_HEIGHT` doubled
+    *height* when it is at most :data:`BASE_ROWS`, else :data:`BASE_ROWS` doubled
     while a texel's RMS width :math:`\pi / (\text{rows}\sqrt{12})` exceeds
     σ / :data:`TEXELS_PER_SIGMA`, at most *height* (module docstring)."""
     height = int(height)
-    rows = min(DEFAULT_HEIGHT, height)
+    rows = min(BASE_ROWS, height)
     while rows < height and np.pi / (rows * np.sqrt(12.0)) > float(sigma) / TEXELS_PER_SIGMA:
         rows *= 2
     return min(rows, height)
@@ -164,7 +168,7 @@ def filtered_layers(pixels: np.ndarray, filters) -> np.ndarray:
 def phong_stack(pixels: np.ndarray, exponents=EXPONENTS) -> np.ndarray:
     """The layers ``(L, H, 2H, 3)`` float32 of an unrotated map ``(H, 2H, 3)`` (e.g. from
     :func:`resample`) filtered with the normalised clamped cosine powers of *exponents*
-    (above :data:`DEFAULT_HEIGHT` rows, each at the rows it needs: :func:`filtered_layers`)."""
+    (above :data:`BASE_ROWS` rows, each at the rows it needs: :func:`filtered_layers`)."""
     return filtered_layers(pixels, [(phong_kernel(n), phong_support(n), phong_sigma(n)) for n in exponents])
 
 

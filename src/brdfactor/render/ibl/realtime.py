@@ -65,7 +65,8 @@ run-to-run noise; 0.60–0.76 for the multi-term `fit --auto` models, whose key 
 their own point-light lookups where GGX's is arithmetic) and FIS where it is not: the sharp
 metals, at 0.04–0.06 × on lavapipe (two lookups a tap; session 11's merged taps 1.3 × faster
 than session 10's). ``env_method="lobe"`` keeps the lobe table's speed at its error. Tables on the GPU: prefiltered
-layers 3.9 MB (15 × 128 × 256 rgba16float, 2.8 MB before the four FIS layers; GGX's 2.0 MB, 8 layers, + 8 KB DFG table), lobe
+layers 15.7 MB (15 × 256 × 512 rgba16float, the default rows since session 13; 3.9 MB at 128 rows; GGX's 8.4 MB,
+8 layers, + 8 KB DFG table), lobe
 table 4–8 KB per material, SH 144 B, 32 B per key light.
 
 **Factored vs exact** (both Monte Carlo; pqp32 fits, session 7): satin 38.1–41.8 dB under the environments against

@@ -83,7 +83,7 @@ def probe_environment(seed: int = PROBE_SEED) -> EnvMap:
 @lru_cache(maxsize=1)
 def _probe_lighting():
     """The probe prepared for real-time shading (its layers take a second: once a process)."""
-    return prepare_environment(probe_environment())
+    return prepare_environment(probe_environment(), height=PROBE_HEIGHT)
 
 
 def _frames(n: int, rng) -> tuple:

@@ -19,7 +19,7 @@ from brdfactor.render.ibl.lobefit import fit_view_table
 from brdfactor.render.ibl.lobes import hemisphere_quadrature, view_directions
 from brdfactor.render.ibl.montecarlo import shading_points
 from brdfactor.render.ibl.fis import merge_groups
-from brdfactor.render.ibl.prefilter import (DEFAULT_HEIGHT, EXPONENTS, convolve, filter_rows, lookup,
+from brdfactor.render.ibl.prefilter import (BASE_ROWS, EXPONENTS, convolve, filter_rows, lookup,
                                            phong_kernel, phong_stack, resample)
 from brdfactor.render.ibl.realtime import check_rows
 from brdfactor.render.ibl.realtime import prepare_environment, shade_environment
@@ -52,9 +52,9 @@ def test_more_rows_keep_the_default_layers_and_resolve_the_sharp_ones():
     light, :math:`P_n(\mathbf d) = L\,(1 - \cos^{n+1}\rho)` at the disc's centre (the
     normalised clamped cosine integrated over a cap of radius ρ), is approached as the rows grow."""
     assert [filter_rows(1.0 / np.sqrt(n), 64) for n in EXPONENTS] == [64] * len(EXPONENTS)
-    assert [filter_rows(1.0 / np.sqrt(n), DEFAULT_HEIGHT) for n in EXPONENTS] == [DEFAULT_HEIGHT] * len(EXPONENTS)
+    assert [filter_rows(1.0 / np.sqrt(n), BASE_ROWS) for n in EXPONENTS] == [BASE_ROWS] * len(EXPONENTS)
     rows = [filter_rows(1.0 / np.sqrt(n), 512) for n in EXPONENTS]
-    assert rows[:9] == [DEFAULT_HEIGHT] * 9 and rows[9:] == [256, 256, 512, 512, 512, 512]
+    assert rows[:9] == [BASE_ROWS] * 9 and rows[9:] == [256, 256, 512, 512, 512, 512]
     white = phong_stack(np.ones((256, 512, 3)))
     np.testing.assert_allclose(white, 1.0, atol=10 * TOL["env_exact"] + 1e-6)   # float32 layers
     # a disc of radius ρ = 0.5° on the equator, rasterised at 2048 rows with 8 x 8 sub-samples

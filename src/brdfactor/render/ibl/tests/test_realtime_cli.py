@@ -54,7 +54,7 @@ def test_render_env_compare_exact_by_monte_carlo(tmp_path, lambert_bfac, capsys)
     (["-o", "{tmp}/x.jpg"], ".png or .exr"),
     (["--env", "sky", "--env-method", "sampled"], "--env-method"),
     (["--env", "sky", "--env-rows", "100"], "--env-rows"),
-    (["--env-rows", "256"], "need --env"),
+    (["--env-rows", "512"], "need --env"),
 ])
 def test_render_env_errors(tmp_path, lambert_bfac, capsys, argv, words):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
