@@ -10,7 +10,8 @@ and writes ``OUT_exact.png``, ``OUT_diff.png`` (the ꟻLIP error map) and
 
 ``--env FILE|white|sky|studio`` lights the scene by an environment (``--env-rotate``,
 ``--env-intensity``; point lights only where ``--light`` is given): a factored BRDF in
-real time (:mod:`brdfactor.render.ibl.realtime`; its CPU twin without a GPU), any other
+real time (:mod:`brdfactor.render.ibl.realtime`, its layers ``--env-rows`` rows; its CPU twin
+without a GPU), any other
 source — and the exact source of ``--compare-exact`` — by Monte Carlo
 (:mod:`brdfactor.render.ibl`, to ``--mc-noise``). ``-o out.exr`` / ``out.pfm`` / ``out.hdr``
 writes the linear radiance (before exposure and tone mapping) instead of a PNG.

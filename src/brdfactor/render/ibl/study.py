@@ -248,16 +248,19 @@ def targets(case: dict) -> dict:
     ``env_gap_db`` = env − point-light PSNR of factored vs exact (the env figure
     noise-corrected), ``env_within_1db`` = ``|gap| ≤ 1`` (the issue's words) and
     ``env_no_worse_1db`` = ``gap ≥ −1`` (the environments show no more factorization error
-    than the point lights, give or take 1 dB); None where a figure is missing or
-    noise-limited (the target cannot be judged)."""
+    than the point lights, give or take 1 dB; met too when the *measured* env figure is, as
+    noise only lowers it); None where a figure is missing or noise-limited (the target cannot
+    be judged)."""
     rt = case.get("realtime_vs_mc")
-    env = _psnr_for_target(case["factored_vs_exact_env"])
+    fig = case["factored_vs_exact_env"]
+    env = _psnr_for_target(fig)
     pts = case["factored_vs_exact_points"]["psnr"]
     gap = None if env is None else env - pts
+    no_worse = True if fig["psnr"] >= pts - TARGET_GAP_DB else None if gap is None else bool(gap >= -TARGET_GAP_DB)
     return {"realtime_db": None if rt is None else _psnr_for_target(rt), "realtime_ge_35db": _realtime_met(rt),
             "env_db": env, "points_db": pts, "env_gap_db": gap,
             "env_within_1db": None if gap is None else bool(abs(gap) <= TARGET_GAP_DB),
-            "env_no_worse_1db": None if gap is None else bool(gap >= -TARGET_GAP_DB)}
+            "env_no_worse_1db": no_worse}
 
 
 #: the exact reference's sampler options: a guide, or ``best`` (:func:`choose_guide` among all)

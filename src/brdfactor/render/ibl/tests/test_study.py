@@ -160,5 +160,7 @@ def test_targets_judge_noise_corrected_figures():
     assert t["env_within_1db"] is False and t["env_no_worse_1db"] is True
     t = case(36.0, 37.0, 29.0, 30.0, 29.0)       # RT over 35 even with the noise; env noise-limited
     assert t["realtime_ge_35db"] is True and t["env_within_1db"] is None and t["env_gap_db"] is None
-    assert t["env_no_worse_1db"] is None
+    assert t["env_no_worse_1db"] is True          # ... but its measured figure is no worse already
+    t = case(36.0, 37.0, 25.0, 26.0, 29.0)       # env noise-limited and measured 4 dB worse: unknown
+    assert t["env_no_worse_1db"] is None and t["env_gap_db"] is None
     assert case(30.0, 60.0, 30.0, 60.0, 30.0)["realtime_ge_35db"] is False
