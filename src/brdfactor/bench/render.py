@@ -192,10 +192,7 @@ def _light_counts(args) -> list:
     """Check ``--frames`` and ``--env-rows``, and parse ``--lights`` (comma-separated counts, each >= 1)."""
     if not 1 <= args.frames <= MAX_FRAMES:
         raise InputError(f"--frames must be within 1..{MAX_FRAMES:,}, got {args.frames}")
-    try:
-        check_rows(args.env_rows)
-    except InputError as exc:
-        raise InputError(f"--env-rows: {exc}") from None
+    check_rows(args.env_rows, "--env-rows")
     try:
         counts = [int(c) for c in args.lights.split(",") if c.strip()]
     except ValueError:

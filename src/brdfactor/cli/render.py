@@ -354,10 +354,7 @@ def _environment(args):
     """The EnvMap of ``--env`` (rotated and scaled), or None; checks the Monte Carlo options."""
     if args.env_method not in ENV_METHODS:
         raise SpecError(f"--env-method {args.env_method!r}: valid choices: {', '.join(ENV_METHODS)}")
-    try:
-        check_rows(args.env_rows)
-    except InputError as exc:
-        raise SpecError(f"--env-rows: {exc}") from None
+    check_rows(args.env_rows, "--env-rows")
     if args.env is None:
         if args.env_rotate is not None or args.env_intensity is not None or args.env_rows != DEFAULT_HEIGHT:
             raise SpecError("--env-rotate, --env-intensity and --env-rows need --env")

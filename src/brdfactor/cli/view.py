@@ -378,10 +378,7 @@ def _check(args) -> tuple:
         raise InputError("-o/--screenshot needs --frames N (the frame to save)")
     if args.env_method not in ENV_METHODS:
         raise InputError(f"--env-method {args.env_method!r}: valid choices: {', '.join(ENV_METHODS)}")
-    try:
-        check_rows(args.env_rows)
-    except InputError as exc:
-        raise InputError(f"--env-rows: {exc}") from None
+    check_rows(args.env_rows, "--env-rows")
     if args.screenshot:
         check_output(args.screenshot, "-o")
     if args.lights is not None and not (0 if args.env else 1) <= args.lights <= 64:

@@ -163,15 +163,16 @@ def prepare_environment(env, *, height: int = DEFAULT_HEIGHT, key_lights: bool =
                        sources=sources, pixels=pixels.astype(np.float32))
 
 
-def check_rows(height) -> int:
+def check_rows(height, what: str = "environment rows") -> int:
     """*height* as the rows of a prefiltered stack: a power of two from 16 to
-    :data:`~.prefilter.MAX_HEIGHT`, else an :class:`~brdfactor.errors.InputError`."""
+    :data:`~.prefilter.MAX_HEIGHT`, else an :class:`~brdfactor.errors.InputError` naming
+    *what* (e.g. the command-line option)."""
     try:
         rows = int(height)
     except (TypeError, ValueError):
         rows = 0
     if rows != height or not 16 <= rows <= MAX_HEIGHT or rows & (rows - 1):
-        raise InputError(f"environment rows must be a power of two from 16 to {MAX_HEIGHT}, got {height!r}")
+        raise InputError(f"{what} must be a power of two from 16 to {MAX_HEIGHT}, got {height!r}")
     return rows
 
 
